@@ -33,7 +33,7 @@ class ManipulationEnv(GoalEnv):
 
     Observations are dicts of float32 arrays ``observation`` (robot layout), ``achieved_goal`` (object
     position, world frame) and ``desired_goal`` (goal, world frame). ``info`` holds ``is_success``
-    (float), ``sim_unstable`` (bool) and, for the button task, ``button_pressed``.
+    (numpy float32), ``sim_unstable`` (numpy bool) and, for the button task, ``button_pressed``.
 
     ``reset(options={"task": spec})`` replays a :class:`~tbc.envs.TaskSpec` (or its dict form); without it
     the env samples one from the robot's workspace. ``env.unwrapped.task_spec`` is the current spec.
@@ -186,9 +186,9 @@ class ManipulationEnv(GoalEnv):
 
     def _info(self, obs: dict[str, np.ndarray], *, unstable: bool) -> dict[str, Any]:
         d = goal_distance(obs["achieved_goal"], obs["desired_goal"])
-        info = {"is_success": float(d < self.distance_threshold), "sim_unstable": bool(unstable)}
+        info = {"is_success": np.float32(d < self.distance_threshold), "sim_unstable": np.bool_(unstable)}
         if hasattr(self.task, "pressed"):
-            info["button_pressed"] = bool(self.task.pressed)
+            info["button_pressed"] = np.bool_(self.task.pressed)
         return info
 
     def _warning_count(self) -> int:

@@ -109,7 +109,7 @@ def make_env(
         >>> env = make_env("tbc/FetchPush-v0")
         >>> td = env.rollout(3)
         >>> td["next", "is_success"].shape
-        torch.Size([3, 1])
+        torch.Size([3])
     """
     import gymnasium as gym
     from torchrl.data import Unbounded
@@ -127,7 +127,7 @@ def make_env(
         kwargs.setdefault("render_mode", "rgb_array")
     base = GymEnv(env_id, device=device, from_pixels=from_pixels, pixels_only=False, **kwargs)
     base.set_info_dict_reader(
-        default_info_dict_reader(["is_success"], spec=[Unbounded((1,), dtype=torch.float32, device=device)])
+        default_info_dict_reader(["is_success"], spec=[Unbounded((), dtype=torch.float32, device=device)])
     )
     env = TransformedEnv(base)
     if any(s.dtype == torch.float64 for s in base.observation_spec.values(True, True)):

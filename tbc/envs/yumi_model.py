@@ -157,7 +157,17 @@ _CHAIN = (
     ((0.027, 0.029, 0.0), (_SQ, -_SQ, 0.0, 0.0)),  # link 7 (joint 6)
     ((0.0, 0.0, 0.007), (0.0, 0.0, 0.0, 1.0)),  # gripper base (fixed)
 )
-_LINK_RADIUS = (0.05, 0.045, 0.04, 0.04, 0.035, 0.035, 0.03)
+# collision capsule per link in its own frame: (from, to, radius); the forearm (link 5) stops short of
+# the wrist so that it clears the flange (link 7), which is two links further down the chain.
+_LINK_CAPSULES = (
+    ((0.0, 0.0, 0.0), (0.03, 0.0, 0.1), 0.05),
+    ((0.0, 0.0, 0.0), (-0.03, 0.17283, 0.0), 0.045),
+    ((0.0, 0.0, 0.0), (-0.04188, 0.0, 0.07873), 0.04),
+    ((0.0, 0.0, 0.0), (0.0405, 0.16461, 0.0), 0.04),
+    ((0.0, 0.0, 0.0), (-0.00945, 0.0, 0.035137), 0.03),
+    ((0.0, 0.0, 0.0), (0.0135, 0.0145, 0.0), 0.035),
+    ((0.0, 0.0, 0.0), (0.0, 0.0, 0.007), 0.02),
+)
 _LINK_RGBA = (0.85, 0.85, 0.88, 1.0)
 _GRIPPER_RGBA = (0.25, 0.25, 0.28, 1.0)
 
@@ -202,8 +212,8 @@ def _add_arm(spec: mujoco.MjSpec, base: mujoco._specs.MjsBody, arm: str) -> list
         body.add_geom(
             name=f"{ARM_LINKS[arm][i]}_geom",
             type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-            fromto=(0.0, 0.0, 0.0, *child_pos.tolist()),
-            size=(_LINK_RADIUS[i], 0.0, 0.0),
+            fromto=(*_LINK_CAPSULES[i][0], *_LINK_CAPSULES[i][1]),
+            size=(_LINK_CAPSULES[i][2], 0.0, 0.0),
             rgba=_LINK_RGBA,
         )
         pairs.append((parent.name, body.name))

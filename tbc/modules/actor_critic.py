@@ -1,0 +1,336 @@
+"""Goal-conditioned actor and critic networks for DDPG + HER (+ behaviour cloning).
+
+The observation and the desired goal enter the networks as *separate* inputs and are normalised and
+concatenated inside the module. HER replaces the goal of a sampled transition after the replay
+buffer's transforms have run, so a ``CatTensors`` transform on the buffer would feed stale goals to
+every relabelled row; concatenating here is always consistent with the relabelled goal.
+
+:func:`make_ddpg_actor_critic` builds the pair as TorchRL modules (:class:`torchrl.modules.Actor`
+and :class:`torchrl.modules.ValueOperator`) that share one observation normaliser and one goal
+normaliser, plus an exploration policy (:class:`GaussianEpsilonRandomModule` after the actor).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase, TensorDictSequential
+from tensordict.utils import NestedKey
+from torch import nn
+from torchrl.envs.utils import ExplorationType, exploration_type
+from torchrl.modules import Actor, ValueOperator
+
+from tbc.modules.normalizer import RunningNormalizer
+
+__all__ = [
+    "GoalConditionedActorNet",
+    "GoalConditionedCriticNet",
+    "GaussianEpsilonRandomModule",
+    "DDPGActorCritic",
+    "make_ddpg_actor_critic",
+]
+
+
+def _check_dim(name: str, value: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ValueError(f"{name} must be a positive int, got {value!r}")
+
+
+def _mlp(in_dim: int, out_dim: int, hidden: Sequence[int], activation: type[nn.Module]) -> nn.Sequential:
+    if isinstance(hidden, (int, str)) or not all(
+        isinstance(h, int) and not isinstance(h, bool) and h > 0 for h in hidden
+    ):
+        raise ValueError(f"hidden must be a sequence of positive ints, got {hidden!r}")
+    layers: list[nn.Module] = []
+    last = in_dim
+    for width in hidden:
+        layers += [nn.Linear(last, width), activation()]
+        last = width
+    layers.append(nn.Linear(last, out_dim))
+    return nn.Sequential(*layers)
+
+
+class GoalConditionedActorNet(nn.Module):
+    """Deterministic policy ``a = tanh(MLP([norm_o(obs), norm_g(goal)]))`` in ``[-1, 1]``.
+
+    Args:
+        obs_normalizer: Normaliser of the observation (shared with the critic).
+        goal_normalizer: Normaliser of the desired goal (shared with the critic).
+        action_dim: Size of the action.
+        hidden: Widths of the hidden layers. Defaults to ``(256, 256, 256)``.
+        activation: Hidden activation class. Defaults to :class:`torch.nn.ReLU`.
+
+    Example:
+        >>> import torch
+        >>> from tbc.modules import RunningNormalizer
+        >>> from tbc.modules.actor_critic import GoalConditionedActorNet
+        >>> net = GoalConditionedActorNet(RunningNormalizer(5), RunningNormalizer(3), 4, hidden=(16,))
+        >>> a = net(torch.randn(7, 5), torch.randn(7, 3))
+        >>> a.shape, bool(a.abs().max() <= 1)
+        (torch.Size([7, 4]), True)
+    """
+
+    def __init__(
+        self,
+        obs_normalizer: RunningNormalizer,
+        goal_normalizer: RunningNormalizer,
+        action_dim: int,
+        hidden: Sequence[int] = (256, 256, 256),
+        activation: type[nn.Module] = nn.ReLU,
+    ) -> None:
+        super().__init__()
+        _check_dim("action_dim", action_dim)
+        self.obs_normalizer = obs_normalizer
+        self.goal_normalizer = goal_normalizer
+        in_dim = obs_normalizer.num_features + goal_normalizer.num_features
+        self.mlp = _mlp(in_dim, action_dim, hidden, activation)
+
+    def forward(self, observation: torch.Tensor, desired_goal: torch.Tensor) -> torch.Tensor:
+        x = torch.cat([self.obs_normalizer(observation), self.goal_normalizer(desired_goal)], dim=-1)
+        return torch.tanh(self.mlp(x))
+
+
+class GoalConditionedCriticNet(nn.Module):
+    """Action-value ``Q(s, g, a) = MLP([norm_o(obs), norm_g(goal), a])`` (one output).
+
+    The action is not normalised (it is already in ``[-1, 1]``).
+
+    Args:
+        obs_normalizer: Normaliser of the observation (shared with the actor).
+        goal_normalizer: Normaliser of the desired goal (shared with the actor).
+        action_dim: Size of the action.
+        hidden: Widths of the hidden layers. Defaults to ``(256, 256, 256)``.
+        activation: Hidden activation class. Defaults to :class:`torch.nn.ReLU`.
+
+    Example:
+        >>> import torch
+        >>> from tbc.modules import RunningNormalizer
+        >>> from tbc.modules.actor_critic import GoalConditionedCriticNet
+        >>> net = GoalConditionedCriticNet(RunningNormalizer(5), RunningNormalizer(3), 4, hidden=(16,))
+        >>> net(torch.randn(7, 5), torch.randn(7, 3), torch.rand(7, 4)).shape
+        torch.Size([7, 1])
+    """
+
+    def __init__(
+        self,
+        obs_normalizer: RunningNormalizer,
+        goal_normalizer: RunningNormalizer,
+        action_dim: int,
+        hidden: Sequence[int] = (256, 256, 256),
+        activation: type[nn.Module] = nn.ReLU,
+    ) -> None:
+        super().__init__()
+        _check_dim("action_dim", action_dim)
+        self.obs_normalizer = obs_normalizer
+        self.goal_normalizer = goal_normalizer
+        in_dim = obs_normalizer.num_features + goal_normalizer.num_features + action_dim
+        self.mlp = _mlp(in_dim, 1, hidden, activation)
+
+    def forward(
+        self, observation: torch.Tensor, desired_goal: torch.Tensor, action: torch.Tensor
+    ) -> torch.Tensor:
+        x = torch.cat(
+            [self.obs_normalizer(observation), self.goal_normalizer(desired_goal), action], dim=-1
+        )
+        return self.mlp(x)
+
+
+class GaussianEpsilonRandomModule(TensorDictModuleBase):
+    """HER-style exploration: Gaussian noise, then with probability ``random_eps`` a uniform action.
+
+    ``a <- clip(a + sigma * N(0, 1), low, high)``; then each row is replaced, with probability
+    ``random_eps``, by an action drawn uniformly from ``[low, high]``. Like TorchRL's exploration
+    modules it acts only when the exploration type is ``RANDOM`` (or unset); under
+    ``set_exploration_type(ExplorationType.DETERMINISTIC)`` (evaluation, TorchRL losses) it passes
+    the action through.
+
+    Args:
+        sigma: Standard deviation of the Gaussian noise. Defaults to 0.2.
+        random_eps: Probability of a uniform random action. Defaults to 0.3.
+        low: Lower action bound. Defaults to -1.
+        high: Upper action bound. Defaults to 1.
+        action_key: Key of the action. Defaults to ``"action"``.
+
+    Raises:
+        ValueError: If ``sigma < 0``, ``random_eps`` is not in ``[0, 1]`` or ``low >= high``.
+
+    Example:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from torchrl.envs.utils import ExplorationType, set_exploration_type
+        >>> from tbc.modules.actor_critic import GaussianEpsilonRandomModule
+        >>> explore = GaussianEpsilonRandomModule(sigma=0.2, random_eps=0.3)
+        >>> td = TensorDict({"action": torch.zeros(1000, 2)}, [1000])
+        >>> out = explore(td.clone())["action"]
+        >>> bool(out.abs().max() <= 1) and bool(out.std() > 0.2)
+        True
+        >>> with set_exploration_type(ExplorationType.DETERMINISTIC):
+        ...     bool((explore(td.clone())["action"] == 0).all())
+        True
+    """
+
+    def __init__(
+        self,
+        sigma: float = 0.2,
+        random_eps: float = 0.3,
+        low: float = -1.0,
+        high: float = 1.0,
+        *,
+        action_key: NestedKey = "action",
+    ) -> None:
+        if not float(sigma) >= 0:
+            raise ValueError(f"sigma must be >= 0, got {sigma!r}")
+        if not 0.0 <= float(random_eps) <= 1.0:
+            raise ValueError(f"random_eps must be in [0, 1], got {random_eps!r}")
+        if not float(low) < float(high):
+            raise ValueError(f"low must be < high, got low={low!r}, high={high!r}")
+        super().__init__()
+        self.action_key = action_key
+        self.in_keys = [action_key]
+        self.out_keys = [action_key]
+        self.sigma = float(sigma)
+        self.random_eps = float(random_eps)
+        self.low = float(low)
+        self.high = float(high)
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        expl = exploration_type()
+        if expl is not ExplorationType.RANDOM and expl is not None:
+            return tensordict
+        action = tensordict.get(self.action_key)
+        noisy = (action + self.sigma * torch.randn_like(action)).clamp(self.low, self.high)
+        uniform = torch.empty_like(action).uniform_(self.low, self.high)
+        pick = torch.rand(action.shape[:-1] + (1,), device=action.device) < self.random_eps
+        tensordict.set(self.action_key, torch.where(pick, uniform, noisy))
+        return tensordict
+
+    def extra_repr(self) -> str:
+        return f"sigma={self.sigma}, random_eps={self.random_eps}, low={self.low}, high={self.high}"
+
+
+@dataclass
+class DDPGActorCritic:
+    """What :func:`make_ddpg_actor_critic` returns.
+
+    Attributes:
+        actor: :class:`torchrl.modules.Actor` reading ``(obs_key, goal_key)``, writing ``action_key``.
+        critic: :class:`torchrl.modules.ValueOperator` reading ``(obs_key, goal_key, action_key)``,
+            writing ``"state_action_value"``.
+        exploration_policy: ``TensorDictSequential(actor, GaussianEpsilonRandomModule)`` for
+            collection (pass-through under a deterministic exploration type).
+        obs_normalizer: The observation normaliser shared by actor and critic.
+        goal_normalizer: The goal normaliser shared by actor and critic.
+        obs_key: Observation key.
+        goal_key: Desired-goal key.
+    """
+
+    actor: Actor
+    critic: ValueOperator
+    exploration_policy: TensorDictSequential
+    obs_normalizer: RunningNormalizer
+    goal_normalizer: RunningNormalizer
+    obs_key: NestedKey = "observation"
+    goal_key: NestedKey = "desired_goal"
+
+    @torch.no_grad()
+    def update_normalizers(self, tensordict: TensorDictBase) -> None:
+        """Update both normalisers from ``tensordict[obs_key]`` and ``tensordict[goal_key]``.
+
+        Call it on collected data (or, as HER baselines do, on HER-relabelled samples of it, so the
+        goal statistics cover the relabelled goals too).
+
+        Example:
+            >>> import torch
+            >>> from tensordict import TensorDict
+            >>> from tbc.modules import make_ddpg_actor_critic
+            >>> ac = make_ddpg_actor_critic(3, 2, 1, hidden=(8,))
+            >>> ac.update_normalizers(TensorDict(
+            ...     {"observation": torch.ones(4, 3), "desired_goal": torch.zeros(4, 2)}, [4]))
+            >>> float(ac.obs_normalizer.count)
+            4.0
+        """
+        self.obs_normalizer.update(tensordict.get(self.obs_key))
+        self.goal_normalizer.update(tensordict.get(self.goal_key))
+
+
+def make_ddpg_actor_critic(
+    obs_dim: int,
+    goal_dim: int,
+    action_dim: int,
+    hidden: Sequence[int] = (256, 256, 256),
+    *,
+    activation: type[nn.Module] = nn.ReLU,
+    critic_hidden: Sequence[int] | None = None,
+    norm_clip: float | None = 5.0,
+    norm_eps: float = 1e-2,
+    noise_sigma: float = 0.2,
+    random_eps: float = 0.3,
+    obs_key: NestedKey = "observation",
+    goal_key: NestedKey = "desired_goal",
+    action_key: NestedKey = "action",
+) -> DDPGActorCritic:
+    """Build a goal-conditioned DDPG actor and critic sharing one obs and one goal normaliser.
+
+    Actions are in ``[-1, 1]`` (tanh); the actor carries a bounded action spec.
+
+    Args:
+        obs_dim: Observation size.
+        goal_dim: Goal size.
+        action_dim: Action size.
+        hidden: Hidden widths of the actor (and of the critic unless ``critic_hidden``).
+            Defaults to ``(256, 256, 256)``.
+        activation: Hidden activation class. Defaults to ReLU.
+        critic_hidden: Hidden widths of the critic; ``None`` uses ``hidden``.
+        norm_clip: Clip of the normalised inputs (``None``: no clip). Defaults to 5.
+        norm_eps: Lower bound of the normalisers' std. Defaults to 0.01.
+        noise_sigma: Gaussian exploration noise. Defaults to 0.2.
+        random_eps: Probability of a uniform random action during exploration. Defaults to 0.3.
+        obs_key: Observation key. Defaults to ``"observation"``.
+        goal_key: Desired-goal key. Defaults to ``"desired_goal"``.
+        action_key: Action key. Defaults to ``"action"``.
+
+    Returns:
+        A :class:`DDPGActorCritic`.
+
+    Raises:
+        ValueError: If a dimension is not a positive int or ``hidden`` is not a sequence of positive
+            ints.
+
+    Example:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from tbc.modules import make_ddpg_actor_critic
+        >>> ac = make_ddpg_actor_critic(obs_dim=25, goal_dim=3, action_dim=4)
+        >>> td = TensorDict({"observation": torch.randn(8, 25), "desired_goal": torch.randn(8, 3)}, [8])
+        >>> td = ac.critic(ac.actor(td))
+        >>> td["action"].shape, td["state_action_value"].shape
+        (torch.Size([8, 4]), torch.Size([8, 1]))
+        >>> ac.actor.module.obs_normalizer is ac.critic.module.obs_normalizer
+        True
+    """
+    from torchrl.data import Bounded
+
+    for name, value in (("obs_dim", obs_dim), ("goal_dim", goal_dim), ("action_dim", action_dim)):
+        _check_dim(name, value)
+    obs_norm = RunningNormalizer(obs_dim, clip=norm_clip, eps=norm_eps)
+    goal_norm = RunningNormalizer(goal_dim, clip=norm_clip, eps=norm_eps)
+    actor_net = GoalConditionedActorNet(obs_norm, goal_norm, action_dim, hidden, activation)
+    critic_net = GoalConditionedCriticNet(
+        obs_norm, goal_norm, action_dim, hidden if critic_hidden is None else critic_hidden, activation
+    )
+    spec = Bounded(-torch.ones(action_dim), torch.ones(action_dim), (action_dim,))
+    actor = Actor(actor_net, in_keys=[obs_key, goal_key], out_keys=[action_key], spec=spec)
+    critic = ValueOperator(critic_net, in_keys=[obs_key, goal_key, action_key], out_keys=["state_action_value"])
+    explore = GaussianEpsilonRandomModule(noise_sigma, random_eps, action_key=action_key)
+    return DDPGActorCritic(
+        actor=actor,
+        critic=critic,
+        exploration_policy=TensorDictSequential(actor, explore),
+        obs_normalizer=obs_norm,
+        goal_normalizer=goal_norm,
+        obs_key=obs_key,
+        goal_key=goal_key,
+    )
