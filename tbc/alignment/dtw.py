@@ -39,9 +39,6 @@ from numba import njit, prange
 
 __all__ = ["dtw_path", "dtw_batch", "aligned_pairs", "linear_path"]
 
-_DIAG, _UP, _LEFT = 0, 1, 2
-
-
 # ----------------------------------------------------------------------------------------------------
 # numba kernels
 # ----------------------------------------------------------------------------------------------------
@@ -72,33 +69,78 @@ def _band_limits(n, m, band):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def _dp_row(i, crow, prev, cur, lo_i, hi_i):  # pragma: no cover - compiled
-    """One row of the accumulated-cost recursion ``D[i, j] = c[i, j] + min(D[i-1, j-1], D[i-1, j], D[i, j-1])``.
+def _accumulate_full(cost, acc):  # pragma: no cover - compiled
+    """Unconstrained ``acc[i, j] = cost[i, j] + min(acc[i-1, j-1], acc[i-1, j], acc[i, j-1])``.
 
-    ``crow`` is row ``i``'s costs restricted to the band (column ``lo_i + j`` at ``crow[j]``);
-    ``prev``/``cur`` are full-width rows of ``D``, ``+inf`` outside the band. Only the minimum is kept
-    here (no direction bookkeeping, so the loop has no data-dependent branches); the path is recovered
-    by :func:`_backtrack` from the stored matrix. Indexing through zero-based views lets numba drop its
-    negative-index checks.
+    Two rows are advanced together (row ``i+1`` one column behind row ``i``) so the two dependency
+    chains of the running minimum overlap; only the minimum is kept (no branches), the path is read
+    back from ``acc`` by :func:`_backtrack`.
     """
-    cur[:] = np.inf
-    w = hi_i - lo_i + 1
-    cv = cur[lo_i : hi_i + 1]
-    if i == 0:  # lo_0 == 0: only horizontal moves
-        acc = 0.0
-        for j in range(w):
-            acc += crow[j]
-            cv[j] = acc
-        return
-    up = prev[lo_i : hi_i + 1]
-    best = up[0]
-    if lo_i > 0:
-        best = min(best, prev[lo_i - 1])
-    left = best + crow[0]
-    cv[0] = left
-    for j in range(1, w):
-        left = min(min(up[j - 1], up[j]), left) + crow[j]
-        cv[j] = left
+    n, m = cost.shape
+    run = 0.0
+    for j in range(m):
+        run += cost[0, j]
+        acc[0, j] = run
+    i = 1
+    while i + 1 < n and m >= 2:
+        prev = acc[i - 1]
+        r1 = acc[i]
+        r2 = acc[i + 1]
+        c1 = cost[i]
+        c2 = cost[i + 1]
+        left1 = prev[0] + c1[0]
+        r1[0] = left1
+        left1 = min(min(prev[0], prev[1]), left1) + c1[1]
+        r1[1] = left1
+        left2 = r1[0] + c2[0]
+        r2[0] = left2
+        for j in range(2, m):
+            left1 = min(min(prev[j - 1], prev[j]), left1) + c1[j]
+            r1[j] = left1
+            left2 = min(min(r1[j - 2], r1[j - 1]), left2) + c2[j - 1]
+            r2[j - 1] = left2
+        left2 = min(min(r1[m - 2], r1[m - 1]), left2) + c2[m - 1]
+        r2[m - 1] = left2
+        i += 2
+    while i < n:
+        prev = acc[i - 1]
+        cur = acc[i]
+        c = cost[i]
+        left = prev[0] + c[0]
+        cur[0] = left
+        for j in range(1, m):
+            left = min(min(prev[j - 1], prev[j]), left) + c[j]
+            cur[j] = left
+        i += 1
+
+
+@njit(cache=True, nogil=True)
+def _accumulate_band(cost, lo, hi, acc):  # pragma: no cover - compiled
+    """Same recursion restricted to the band ``[lo[i], hi[i]]``; cells outside hold ``+inf``.
+
+    Rows are handled through zero-based views so numba can drop its negative-index checks.
+    """
+    n, m = cost.shape
+    acc[:, :] = np.inf
+    run = 0.0
+    for j in range(hi[0] + 1):
+        run += cost[0, j]
+        acc[0, j] = run
+    for i in range(1, n):
+        lo_i = lo[i]
+        hi_i = hi[i]
+        w = hi_i - lo_i + 1
+        c = cost[i, lo_i : hi_i + 1]
+        up = acc[i - 1, lo_i : hi_i + 1]
+        cur = acc[i, lo_i : hi_i + 1]
+        best = up[0]
+        if lo_i > 0:
+            best = min(best, acc[i - 1, lo_i - 1])
+        left = best + c[0]
+        cur[0] = left
+        for j in range(1, w):
+            left = min(min(up[j - 1], up[j]), left) + c[j]
+            cur[j] = left
 
 
 @njit(cache=True, nogil=True)
@@ -145,38 +187,36 @@ def _backtrack(acc, n, m, path):  # pragma: no cover - compiled
 @njit(cache=True, nogil=True)
 def _dtw_cost_kernel(cost, band, path):  # pragma: no cover - compiled
     n, m = cost.shape
-    lo, hi = _band_limits(n, m, band)
     acc = np.empty((n, m), np.float64)
-    for i in range(n):
-        _dp_row(i, cost[i, lo[i] : hi[i] + 1], acc[i - 1] if i > 0 else acc[0], acc[i], lo[i], hi[i])
-    total = acc[n - 1, m - 1]
+    if band < 0:
+        _accumulate_full(cost, acc)
+    else:
+        lo, hi = _band_limits(n, m, band)
+        _accumulate_band(cost, lo, hi, acc)
     k = _backtrack(acc, n, m, path)
-    return total, k
+    return acc[n - 1, m - 1], k
 
 
-@njit(cache=True, nogil=True)
-def _dtw_latent_pair(za, zb, band, path):  # pragma: no cover - compiled
-    """DTW of ``za [n, d]`` and ``zb [m, d]`` with cell cost = mean squared difference.
+@njit(cache=True, nogil=True, fastmath={"contract"})
+def _latent_cost(za, zb, lo, hi, cost):  # pragma: no cover - compiled
+    """``cost[i, j] = mean_q (za[i, q] - zb[j, q]) ** 2`` for the band cells of each row.
 
-    ``zb`` is copied transposed so the cost loop runs over contiguous columns (SIMD) while the latent
-    dimensions are still summed in order ``0 .. d-1``.
+    ``zb`` is copied transposed so the inner loop runs over contiguous columns (SIMD, fused
+    multiply-add allowed) while the latent dimensions are summed in order ``0 .. d-1``.
     """
     n = za.shape[0]
     m = zb.shape[0]
     dim = za.shape[1]
     inv = 1.0 / dim
-    lo, hi = _band_limits(n, m, band)
-    acc = np.empty((n, m), np.float64)
     zbt = np.empty((dim, m), np.float64)
     for j in range(m):
         for q in range(dim):
             zbt[q, j] = zb[j, q]
-    costrow = np.empty(m, np.float64)
     for i in range(n):
         lo_i = lo[i]
         hi_i = hi[i]
         w = hi_i - lo_i + 1
-        crow = costrow[:w]
+        crow = cost[i, lo_i : hi_i + 1]
         crow[:] = 0.0
         for q in range(dim):
             a = za[i, q]
@@ -186,10 +226,23 @@ def _dtw_latent_pair(za, zb, band, path):  # pragma: no cover - compiled
                 crow[j] += diff * diff
         for j in range(w):
             crow[j] *= inv
-        _dp_row(i, crow, acc[i - 1] if i > 0 else acc[0], acc[i], lo_i, hi_i)
-    total = acc[n - 1, m - 1]
+
+
+@njit(cache=True, nogil=True)
+def _dtw_latent_pair(za, zb, band, path):  # pragma: no cover - compiled
+    """DTW of ``za [n, d]`` and ``zb [m, d]`` with cell cost = mean squared difference."""
+    n = za.shape[0]
+    m = zb.shape[0]
+    lo, hi = _band_limits(n, m, band)
+    cost = np.empty((n, m), np.float64)
+    acc = np.empty((n, m), np.float64)
+    _latent_cost(za, zb, lo, hi, cost)
+    if band < 0:
+        _accumulate_full(cost, acc)
+    else:
+        _accumulate_band(cost, lo, hi, acc)
     k = _backtrack(acc, n, m, path)
-    return total, k
+    return acc[n - 1, m - 1], k
 
 
 @njit(cache=True, nogil=True)
@@ -275,7 +328,7 @@ def _stack_latents(seqs: Sequence[np.ndarray], name: str) -> tuple[np.ndarray, n
     lengths = np.array([a.shape[0] for a in arrays], np.int64)
     offsets = np.zeros(len(arrays) + 1, np.int64)
     np.cumsum(lengths, out=offsets[1:])
-    stacked = np.ascontiguousarray(np.concatenate(arrays, axis=0), dtype=np.float64)
+    stacked = np.concatenate(arrays, axis=0, dtype=np.float64)
     if not np.isfinite(stacked).all():
         bad = int(np.searchsorted(offsets, np.argwhere(~np.isfinite(stacked))[0, 0], side="right") - 1)
         raise ValueError(f"{name}[{bad}] contains NaN or inf")
@@ -314,7 +367,7 @@ def dtw_batch(
         >>> za = [np.array([[0.0], [1.0], [2.0]])]
         >>> zb = [np.array([[0.0], [2.0]])]
         >>> [p.tolist() for p in dtw_batch(za, zb)]
-        [[[0, 0], [1, 1], [2, 1]]]
+        [[[0, 0], [1, 0], [2, 1]]]
     """
     if len(za_list) != len(zb_list):
         raise ValueError(f"za_list and zb_list must have the same length, got {len(za_list)} and {len(zb_list)}")

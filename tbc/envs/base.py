@@ -112,6 +112,7 @@ class ManipulationEnv(GoalEnv):
         return self.task.spec
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Start an episode: replay ``options["task"]`` (a TaskSpec or its dict) or sample one."""
         super().reset(seed=seed)
         options = dict(options or {})
         spec = options.pop("task", None)
@@ -133,6 +134,7 @@ class ManipulationEnv(GoalEnv):
         return obs, self._info(obs, unstable=False)
 
     def step(self, action: np.ndarray):
+        """One env step; raises ``ValueError`` for a wrongly shaped or non-finite action (others are clipped)."""
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (self.robot.action_dim,):
             raise ValueError(f"action must have shape ({self.robot.action_dim},), got {a.shape}")
@@ -160,6 +162,7 @@ class ManipulationEnv(GoalEnv):
         return -goal_distance(achieved_goal, desired_goal).astype(np.float32)
 
     def render(self):
+        """An RGB frame (H, W, 3) of the scene for ``render_mode="rgb_array"``, else ``None``."""
         if self.render_mode != "rgb_array":
             return None
         if self._renderer is None:
@@ -171,6 +174,7 @@ class ManipulationEnv(GoalEnv):
         return self._renderer.render()
 
     def close(self):
+        """Release the renderer."""
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None

@@ -1,0 +1,467 @@
+"""HER replay: torchrl's :class:`~torchrl.data.HERReplayBuffer` set up for goal-conditioned DDPG.
+
+What this module settles (each measured on torchrl 0.15, see ``tests/test_replay.py``):
+
+* **Which achieved goal.** A transition ``t`` stores ``achieved_goal`` (reached *before* action
+  ``t``) and ``("next", "achieved_goal")`` (reached *by* it); its reward is
+  ``R(next achieved goal, desired goal)``. :func:`make_her_buffer` relabels from
+  ``achieved_goal_key=("next", "achieved_goal")``. With ``"future"``, the goal of transition ``t``
+  is then drawn uniformly from ``ag_{t+1}, ..., ag_T`` of the same episode: **the current
+  transition may be picked**, and then the goal is the state its own action reached (reward 0).
+  This is exactly HER baselines (``future_t`` in ``[t + 1, T]`` over the ``T + 1`` achieved goals).
+  TorchRL's default ``achieved_goal_key="achieved_goal"`` is off by one (it can relabel with the
+  goal already achieved before acting and never uses ``ag_T``).
+* **Episodes never interleave.** HERReplayBuffer finds episodes from ``("next", "done")`` in a 1-D
+  storage, so each episode must be stored contiguously. A collector batch of ``n`` envs written with
+  ``rb.extend(batch.reshape(-1))`` puts pieces of different episodes next to each other, and HER
+  then relabels with goals of other envs' episodes. :class:`EpisodeWriter` keeps each env's
+  unfinished episode aside and writes only whole episodes (``flush()`` writes the rest).
+  ``Collector(..., set_truncated=True)`` also gives correct boundaries, but it cuts every episode at
+  every batch end, so "future"/"final" only see the piece inside one batch.
+* **Wrap-around.** When the storage is full, an episode may run across the end of the storage;
+  :class:`EpisodeHERReplayBuffer` treats the storage as circular (the write cursor stays an episode
+  boundary), so those episodes keep their whole future instead of being cut at index ``N - 1``.
+* **Transforms.** A replay-buffer transform runs *before* relabelling; do not concatenate
+  observation and goal in one (the networks in :mod:`tbc.modules` concatenate internally).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import torch
+from tensordict import TensorDictBase
+from tensordict.utils import NestedKey
+from torchrl.data import HERReplayBuffer, LazyMemmapStorage, LazyTensorStorage
+from torchrl.data.replay_buffers.her import HindsightStrategy
+
+__all__ = [
+    "sparse_goal_reward",
+    "from_compute_reward",
+    "GoalRewardFn",
+    "EpisodeHERReplayBuffer",
+    "make_her_buffer",
+    "EpisodeWriter",
+    "sample_with_demos",
+]
+
+GoalRewardCallable = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
+
+
+def sparse_goal_reward(
+    achieved: torch.Tensor, desired: torch.Tensor, threshold: float = 0.05
+) -> torch.Tensor:
+    """Sparse goal reward: 0 where ``||achieved - desired|| < threshold``, else -1.
+
+    The torch twin of the envs' ``compute_reward(achieved_goal, desired_goal, info)``; batched over
+    leading dims (the norm is over the last one).
+
+    Args:
+        achieved: Achieved goals ``[..., goal_dim]``.
+        desired: Desired goals ``[..., goal_dim]`` (broadcastable).
+        threshold: Success distance. Defaults to 0.05 (m).
+
+    Returns:
+        Float tensor of shape ``[...]`` with values in ``{-1, 0}``.
+
+    Example:
+        >>> import torch
+        >>> from tbc.replay import sparse_goal_reward
+        >>> sparse_goal_reward(torch.tensor([[0.0, 0.0], [1.0, 0.0]]), torch.tensor([0.04, 0.0]))
+        tensor([ 0., -1.])
+    """
+    dist = torch.linalg.vector_norm(achieved - desired, dim=-1)
+    dtype = achieved.dtype if achieved.is_floating_point() else torch.float32
+    return (dist < threshold).to(dtype) - 1.0
+
+
+def from_compute_reward(compute_reward: Callable[..., Any]) -> GoalRewardCallable:
+    """Wrap an env's numpy ``compute_reward(achieved, desired, info)`` as a torch goal reward.
+
+    Args:
+        compute_reward: e.g. ``env.unwrapped.compute_reward`` of a gymnasium-robotics env (batched
+            over leading dims).
+
+    Returns:
+        A function ``(achieved, desired) -> reward`` on torch tensors (float32, shape ``[...]``).
+
+    Example:
+        >>> import numpy as np, torch
+        >>> from tbc.replay import from_compute_reward
+        >>> def compute_reward(a, d, info):
+        ...     return -(np.linalg.norm(a - d, axis=-1) >= 0.05).astype(np.float64)
+        >>> from_compute_reward(compute_reward)(torch.zeros(2, 3), torch.tensor([[0.0, 0, 0], [1, 0, 0]]))
+        tensor([ 0., -1.])
+    """
+
+    def reward(achieved: torch.Tensor, desired: torch.Tensor) -> torch.Tensor:
+        out = compute_reward(achieved.detach().cpu().numpy(), desired.detach().cpu().numpy(), None)
+        # "+ 0.0" turns a -0.0 from a negated boolean into 0.0
+        return torch.as_tensor(np.asarray(out) + 0.0, dtype=torch.float32, device=achieved.device)
+
+    return reward
+
+
+class GoalRewardFn:
+    """Adapt a goal reward ``(achieved, desired) -> reward`` to HERReplayBuffer's ``reward_fn(td)``.
+
+    Reads ``achieved_goal_key`` and ``goal_key`` from the relabelled transition and returns the
+    reward with shape ``[*batch, 1]``.
+
+    Args:
+        reward_fn: Goal reward, e.g. :func:`sparse_goal_reward`. Defaults to it.
+        achieved_goal_key: Key of the goal reached by the transition. Defaults to
+            ``("next", "achieved_goal")``.
+        goal_key: Desired-goal key. Defaults to ``"desired_goal"``.
+        **kwargs: Extra keyword arguments of ``reward_fn`` (e.g. ``threshold=0.05``).
+
+    Example:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from tbc.replay import GoalRewardFn
+        >>> td = TensorDict({"desired_goal": torch.zeros(2, 3),
+        ...                  "next": {"achieved_goal": torch.tensor([[0.0, 0, 0], [1, 0, 0]])}}, [2])
+        >>> GoalRewardFn(threshold=0.05)(td)
+        tensor([[ 0.],
+                [-1.]])
+    """
+
+    def __init__(
+        self,
+        reward_fn: GoalRewardCallable = sparse_goal_reward,
+        *,
+        achieved_goal_key: NestedKey = ("next", "achieved_goal"),
+        goal_key: NestedKey = "desired_goal",
+        **kwargs: Any,
+    ) -> None:
+        if not callable(reward_fn):
+            raise TypeError(f"reward_fn must be callable, got {type(reward_fn).__name__}")
+        self.reward_fn = reward_fn
+        self.achieved_goal_key = achieved_goal_key
+        self.goal_key = goal_key
+        self.kwargs = kwargs
+
+    def __call__(self, tensordict: TensorDictBase) -> torch.Tensor:
+        reward = self.reward_fn(tensordict.get(self.achieved_goal_key), tensordict.get(self.goal_key), **self.kwargs)
+        return torch.as_tensor(reward).reshape(*tensordict.batch_size, 1)
+
+
+class EpisodeHERReplayBuffer(HERReplayBuffer):
+    """:class:`~torchrl.data.HERReplayBuffer` whose episodes may wrap around a full storage.
+
+    Same constructor and behaviour as the parent; only the episode lookup differs once the storage is
+    full: an episode that runs from the end of the storage to its start is one episode (the write
+    cursor remains a boundary, as in the parent). Before the storage is full the two are identical.
+
+    Example:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from torchrl.data import LazyTensorStorage
+        >>> from tbc.replay import EpisodeHERReplayBuffer, GoalRewardFn
+        >>> rb = EpisodeHERReplayBuffer(GoalRewardFn(), storage=LazyTensorStorage(100), batch_size=4,
+        ...                             achieved_goal_key=("next", "achieved_goal"))
+        >>> ep = TensorDict({"desired_goal": torch.ones(5, 2), "achieved_goal": torch.zeros(5, 2),
+        ...     "next": {"achieved_goal": torch.zeros(5, 2), "reward": -torch.ones(5, 1),
+        ...              "done": torch.arange(5).unsqueeze(-1) == 4}}, [5])
+        >>> _ = rb.extend(ep)
+        >>> rb.sample()[("next", "reward")].shape
+        torch.Size([4, 1])
+    """
+
+    def _get_episode_range(
+        self, idx: torch.Tensor, episode_ends: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        n = len(self._storage)
+        idx = idx.to(episode_ends.device)
+        n_ends = len(episode_ends)
+        pos = torch.searchsorted(episode_ends, idx, right=False)
+        wrapped = pos >= n_ends  # after the last boundary: the episode continues at index 0
+        ep_end = torch.where(wrapped, episode_ends[0] + n, episode_ends[pos.clamp(max=n_ends - 1)])
+        ep_start = torch.where(
+            pos == 0, episode_ends[-1] + 1 - n, episode_ends[(pos - 1).clamp(min=0)] + 1
+        )
+        return ep_start, ep_end
+
+    def _sample_goal_indices(
+        self, her_idx: torch.Tensor, ep_starts: torch.Tensor, ep_ends: torch.Tensor, storage_len: int
+    ) -> torch.Tensor:
+        goal_idx = super()._sample_goal_indices(her_idx, ep_starts, ep_ends, storage_len)
+        return goal_idx % storage_len
+
+
+def make_her_buffer(
+    reward_fn: GoalRewardCallable | GoalRewardFn,
+    capacity: int,
+    batch_size: int,
+    *,
+    her_ratio: float = 0.8,
+    strategy: Literal["future", "final", "episode", "random"] = "future",
+    storage: Literal["lazy", "memmap"] = "lazy",
+    scratch_dir: str | Path | None = None,
+    goal_key: NestedKey = "desired_goal",
+    achieved_goal_key: NestedKey = ("next", "achieved_goal"),
+    reward_key: NestedKey = ("next", "reward"),
+    end_key: NestedKey = ("next", "done"),
+    device: torch.device | str | None = None,
+    **kwargs: Any,
+) -> EpisodeHERReplayBuffer:
+    """Build a HER replay buffer for goal-conditioned DDPG (see the module notes).
+
+    Args:
+        reward_fn: Goal reward ``(achieved, desired) -> reward`` such as :func:`sparse_goal_reward`
+            (wrapped in a :class:`GoalRewardFn` reading ``achieved_goal_key`` / ``goal_key``), or a
+            ready :class:`GoalRewardFn`.
+        capacity: Number of transitions kept.
+        batch_size: Default sample size.
+        her_ratio: Fraction of every sample that is relabelled. Defaults to 0.8.
+        strategy: ``"future"`` (default), ``"final"``, ``"episode"`` or ``"random"``.
+        storage: ``"lazy"`` (in memory) or ``"memmap"`` (memory-mapped files in ``scratch_dir``).
+        scratch_dir: Directory of the memmap files (``storage="memmap"`` only; default: a temp dir).
+        goal_key: Desired-goal key. Defaults to ``"desired_goal"``.
+        achieved_goal_key: Key the new goals are taken from. Defaults to
+            ``("next", "achieved_goal")`` (see the module notes).
+        reward_key: Reward key rewritten for relabelled rows. Defaults to ``("next", "reward")``.
+        end_key: Episode-end key. Defaults to ``("next", "done")``.
+        device: Storage device (``None``: CPU).
+        **kwargs: Forwarded to :class:`EpisodeHERReplayBuffer` (``sampler``, ``prefetch``, ...).
+
+    Returns:
+        An :class:`EpisodeHERReplayBuffer`. Write collector data through :class:`EpisodeWriter`.
+
+    Raises:
+        ValueError: On a bad ``capacity``, ``batch_size``, ``her_ratio``, ``strategy`` or
+            ``storage``, or ``scratch_dir`` without ``storage="memmap"``.
+        TypeError: If ``reward_fn`` is not callable.
+
+    Example:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from tbc.replay import make_her_buffer, sparse_goal_reward
+        >>> rb = make_her_buffer(sparse_goal_reward, capacity=1000, batch_size=8)
+        >>> T = 10
+        >>> ag = torch.linspace(0, 1, T + 1).unsqueeze(-1).expand(T + 1, 2)
+        >>> ep = TensorDict({"observation": torch.randn(T, 4), "desired_goal": torch.full((T, 2), 5.0),
+        ...     "achieved_goal": ag[:-1], "action": torch.zeros(T, 2),
+        ...     "next": {"observation": torch.randn(T, 4), "desired_goal": torch.full((T, 2), 5.0),
+        ...              "achieved_goal": ag[1:], "reward": -torch.ones(T, 1),
+        ...              "done": (torch.arange(T) == T - 1).unsqueeze(-1)}}, [T])
+        >>> _ = rb.extend(ep)
+        >>> batch = rb.sample()
+        >>> bool((batch["desired_goal"] == batch["next", "desired_goal"]).all())
+        True
+    """
+    if isinstance(capacity, bool) or not isinstance(capacity, int) or capacity < 1:
+        raise ValueError(f"capacity must be a positive int, got {capacity!r}")
+    if isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1:
+        raise ValueError(f"batch_size must be a positive int, got {batch_size!r}")
+    if isinstance(her_ratio, bool) or not isinstance(her_ratio, (int, float)) or not 0 <= her_ratio <= 1:
+        raise ValueError(f"her_ratio must be a float in [0, 1], got {her_ratio!r}")
+    valid = tuple(s.value for s in HindsightStrategy)
+    if strategy not in valid:
+        raise ValueError(f"strategy must be one of {valid}, got {strategy!r}")
+    if storage == "lazy":
+        if scratch_dir is not None:
+            raise ValueError("scratch_dir is only used with storage='memmap'")
+        store = LazyTensorStorage(capacity, device="cpu" if device is None else device)
+    elif storage == "memmap":
+        store = LazyMemmapStorage(
+            capacity,
+            scratch_dir=None if scratch_dir is None else str(scratch_dir),
+            device="cpu" if device is None else device,
+        )
+    else:
+        raise ValueError(f"storage must be 'lazy' or 'memmap', got {storage!r}")
+    if not isinstance(reward_fn, GoalRewardFn):
+        reward_fn = GoalRewardFn(reward_fn, achieved_goal_key=achieved_goal_key, goal_key=goal_key)
+    return EpisodeHERReplayBuffer(
+        reward_fn,
+        her_ratio=float(her_ratio),
+        strategy=strategy,
+        goal_key=goal_key,
+        achieved_goal_key=achieved_goal_key,
+        reward_key=reward_key,
+        end_key=end_key,
+        storage=store,
+        batch_size=batch_size,
+        **kwargs,
+    )
+
+
+class EpisodeWriter:
+    """Write collector batches into a replay buffer one whole episode at a time.
+
+    Each env's steps are kept aside until its episode ends (``done_key`` is ``True``), then the
+    episode is written contiguously, so episodes of different envs never interleave in the buffer and
+    are never cut at batch ends. Steps are grouped per trajectory by ``traj_key`` (written by TorchRL
+    collectors, so batches of a ``MultiAsyncCollector`` work too) or, when the batch has no such
+    entry, per row of the batch (the env index, which must then be the same in every batch).
+
+    Do not combine with ``Collector(..., set_truncated=True)``: it marks every batch end as done and
+    the episodes would be written in pieces.
+
+    Args:
+        buffer: Any TorchRL replay buffer (e.g. from :func:`make_her_buffer`).
+        done_key: Episode-end key. Defaults to ``("next", "done")``.
+        traj_key: Trajectory-id key; ``None`` to always group by row. Defaults to
+            ``("collector", "traj_ids")``.
+
+    Example:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from torchrl.data import LazyTensorStorage, ReplayBuffer
+        >>> from tbc.replay import EpisodeWriter
+        >>> rb = ReplayBuffer(storage=LazyTensorStorage(100))
+        >>> writer = EpisodeWriter(rb)
+        >>> done = torch.zeros(2, 4, 1, dtype=torch.bool)
+        >>> done[0, 1] = done[1, 3] = True
+        >>> batch = TensorDict({"x": torch.arange(8).reshape(2, 4), "next": {"done": done}}, [2, 4])
+        >>> writer.extend(batch), writer.pending_frames
+        (6, 2)
+        >>> rb[:]["x"].tolist()
+        [0, 1, 4, 5, 6, 7]
+    """
+
+    def __init__(
+        self,
+        buffer: Any,
+        *,
+        done_key: NestedKey = ("next", "done"),
+        traj_key: NestedKey | None = ("collector", "traj_ids"),
+    ) -> None:
+        if not hasattr(buffer, "extend"):
+            raise TypeError(f"buffer must be a replay buffer with .extend(), got {type(buffer).__name__}")
+        self.buffer = buffer
+        self.done_key = done_key
+        self.traj_key = traj_key
+        self._pending: dict[Any, list[TensorDictBase]] = {}
+
+    @property
+    def pending_frames(self) -> int:
+        """Number of steps of unfinished episodes held back."""
+        return sum(piece.shape[0] for pieces in self._pending.values() for piece in pieces)
+
+    def _flat(self, value: torch.Tensor, batch_shape: torch.Size) -> torch.Tensor:
+        return value.reshape(*batch_shape, -1)[..., 0]
+
+    def extend(self, batch: TensorDictBase) -> int:
+        """Write the finished episodes in ``batch`` (shape ``[T]`` or ``[*envs, T]``, time last).
+
+        Returns:
+            The number of transitions written now.
+
+        Raises:
+            ValueError: If ``batch`` has no batch dimension or lacks ``done_key``.
+        """
+        if batch.batch_dims < 1:
+            raise ValueError(f"batch must have a time dimension, got batch_size {tuple(batch.batch_size)}")
+        if batch.get(self.done_key, None) is None:
+            raise ValueError(f"batch has no {self.done_key!r} entry")
+        rows = batch.reshape(-1, batch.shape[-1]) if batch.batch_dims > 1 else batch.unsqueeze(0)
+        done = self._flat(rows.get(self.done_key), rows.shape).bool()
+        traj = None
+        if self.traj_key is not None and rows.get(self.traj_key, None) is not None:
+            traj = self._flat(rows.get(self.traj_key), rows.shape)
+        finished: list[TensorDictBase] = []
+        length = rows.shape[1]
+        for i in range(rows.shape[0]):
+            cut = done[i].clone()
+            if traj is not None:  # a new trajectory id also starts a segment
+                cut[:-1] |= traj[i, 1:] != traj[i, :-1]
+            ends = (cut.nonzero(as_tuple=True)[0] + 1).tolist()
+            starts = [0, *ends]
+            if not ends or ends[-1] != length:
+                ends.append(length)
+            for start, end in zip(starts, ends, strict=False):
+                key = ("traj", int(traj[i, start])) if traj is not None else ("row", i)
+                pieces = self._pending.pop(key, [])
+                pieces.append(rows[i, start:end])
+                if bool(done[i, end - 1]):
+                    finished.append(pieces[0] if len(pieces) == 1 else torch.cat(pieces, 0))
+                elif traj is not None and end < length:
+                    # the trajectory id changed without a done flag: keep the piece as its own episode
+                    finished.append(self._mark_done(torch.cat(pieces, 0)))
+                else:
+                    self._pending[key] = pieces
+        return self._write(finished)
+
+    def _mark_done(self, episode: TensorDictBase) -> TensorDictBase:
+        episode = episode.clone()
+        last = episode[-1]
+        for key in (self.done_key, self._sibling("truncated")):
+            value = last.get(key, None)
+            if value is not None:
+                value.fill_(True)
+        return episode
+
+    def _sibling(self, name: str) -> NestedKey:
+        if isinstance(self.done_key, tuple):
+            return (*self.done_key[:-1], name)
+        return name
+
+    def _write(self, episodes: list[TensorDictBase]) -> int:
+        if not episodes:
+            return 0
+        data = episodes[0] if len(episodes) == 1 else torch.cat(episodes, 0)
+        capacity = getattr(getattr(self.buffer, "_storage", None), "max_size", None)
+        longest = max(ep.shape[0] for ep in episodes)
+        if capacity is not None and longest > capacity:
+            raise ValueError(f"an episode of {longest} steps does not fit a buffer of {capacity}")
+        self.buffer.extend(data)
+        return data.shape[0]
+
+    def flush(self) -> int:
+        """Write the unfinished episodes, their last step marked done (and truncated, if present).
+
+        Returns:
+            The number of transitions written.
+        """
+        episodes = [self._mark_done(torch.cat(pieces, 0)) for pieces in self._pending.values()]
+        self._pending.clear()
+        return self._write(episodes)
+
+
+def sample_with_demos(
+    agent_buffer: Any,
+    demo_buffer: Any,
+    agent_batch_size: int,
+    demo_batch_size: int,
+    *,
+    is_demo_key: NestedKey = "is_demo",
+) -> TensorDictBase:
+    """Sample from an agent buffer and a demo buffer and concatenate, marking the demo rows.
+
+    Both buffers relabel with HER at sample time (TBC relabels the demos too). The result has
+    ``agent_batch_size`` agent rows (``is_demo`` False) followed by ``demo_batch_size`` demo rows.
+
+    Raises:
+        ValueError: If a batch size is negative or both are 0.
+
+    Example:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from torchrl.data import LazyTensorStorage, ReplayBuffer
+        >>> from tbc.replay import sample_with_demos
+        >>> a, d = ReplayBuffer(storage=LazyTensorStorage(10)), ReplayBuffer(storage=LazyTensorStorage(10))
+        >>> _ = a.extend(TensorDict({"x": torch.zeros(5)}, [5]))
+        >>> _ = d.extend(TensorDict({"x": torch.ones(5)}, [5]))
+        >>> batch = sample_with_demos(a, d, 3, 2)
+        >>> batch["is_demo"].tolist(), batch["x"].tolist()
+        ([False, False, False, True, True], [0.0, 0.0, 0.0, 1.0, 1.0])
+    """
+    for name, value in (("agent_batch_size", agent_batch_size), ("demo_batch_size", demo_batch_size)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise ValueError(f"{name} must be a non-negative int, got {value!r}")
+    if agent_batch_size + demo_batch_size == 0:
+        raise ValueError("agent_batch_size + demo_batch_size must be > 0")
+    parts = []
+    for rb, n, flag in ((agent_buffer, agent_batch_size, False), (demo_buffer, demo_batch_size, True)):
+        if n:
+            part = rb.sample(n)
+            if "index" in part.keys():
+                part = part.exclude("index")
+            part.set(is_demo_key, torch.full(part.batch_size, flag, dtype=torch.bool, device=part.device))
+            parts.append(part)
+    return parts[0] if len(parts) == 1 else torch.cat(parts, 0)

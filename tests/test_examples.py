@@ -1,0 +1,25 @@
+"""End-to-end smoke runs of every example with small settings."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+def _load(name: str):
+    spec = importlib.util.spec_from_file_location(name, EXAMPLES / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_quickstart(tmp_path):
+    summary = _load("quickstart").main(["--out", str(tmp_path), "--episodes", "2"])
+    assert (tmp_path / "teacher_start.png").stat().st_size > 1000
+    saved = json.loads((tmp_path / "summary.json").read_text())
+    assert saved == json.loads(json.dumps(summary))
+    assert all(t["goal_mismatch_m"] < 1e-3 and t["start_mismatch_xy_m"] < 1e-3 for t in saved["twins"])
+    assert saved["random_rollout"]["steps"] == 50
