@@ -13,9 +13,6 @@ from tbc.envs.tasks import ButtonTask, ObjectConfig, PickAndPlaceTask, PlatformT
 
 __all__ = ["ENV_IDS", "EnvEntry", "REGISTRY", "make_manipulation_env", "register_all"]
 
-# Robot name -> "module:Class" (imported lazily so one robot's dependencies never load for another).
-ROBOTS: dict[str, str] = {"Fetch": "tbc.envs.fetch:FetchRobot"}
-
 # Task name -> (task class, object shape, long episode).
 TASKS: dict[str, tuple[type, str, bool]] = {
     "Push": (PushTask, "box", False),
@@ -25,13 +22,18 @@ TASKS: dict[str, tuple[type, str, bool]] = {
     "PickAndPlaceButton": (ButtonTask, "box", True),
     "PickAndPlacePlatform": (PlatformTask, "box", True),
 }
+ALL_TASKS = tuple(TASKS)
+BASIC_TASKS = ("Push", "PushSphere", "PickAndPlace", "PickAndPlaceSphere")
 
-# Per-robot objects: (cube half edge, mass, friction); spheres use radius 0.025 and the same mass.
-OBJECTS: dict[str, tuple[float, float, tuple[float, float, float]]] = {
-    "Fetch": (0.025, 2.0, (1.0, 0.005, 0.0001)),
+# Robot name -> ("module:Class", supported tasks). Classes are imported lazily, so one robot's
+# dependencies never load for another. Object size/mass/friction and episode lengths are class
+# attributes of each robot (``object_half_size``, ``object_mass``, ``object_friction``,
+# ``max_episode_steps``, ``long_episode_steps``).
+ROBOTS: dict[str, tuple[str, tuple[str, ...]]] = {
+    "Fetch": ("tbc.envs.fetch:FetchRobot", ALL_TASKS),
 }
 
-LONG_EPISODE = {"Fetch": 80}
+SPHERE_RADIUS = 0.025
 
 
 @dataclass(frozen=True)
@@ -45,7 +47,7 @@ class EnvEntry:
 
 
 def _robot_class(name: str) -> type:
-    module, cls = ROBOTS[name].split(":")
+    module, cls = ROBOTS[name][0].split(":")
     return getattr(importlib.import_module(module), cls)
 
 
@@ -66,21 +68,22 @@ def make_manipulation_env(robot: str, task: str, robot_kwargs: dict[str, Any] | 
     """
     if robot not in ROBOTS:
         raise ValueError(f"unknown robot {robot!r}; valid robots: {sorted(ROBOTS)}")
-    if task not in TASKS:
-        raise ValueError(f"unknown task {task!r}; valid tasks: {sorted(TASKS)}")
+    if task not in ROBOTS[robot][1]:
+        raise ValueError(f"unknown task {task!r} for {robot}; valid tasks: {list(ROBOTS[robot][1])}")
     task_cls, shape, _ = TASKS[task]
-    half, mass, friction = OBJECTS[robot]
-    obj = ObjectConfig("box", half, mass, friction) if shape == "box" else ObjectConfig("sphere", 0.025, mass, friction)
-    return ManipulationEnv(_robot_class(robot)(**(robot_kwargs or {})), task_cls(obj), **kwargs)
+    cls = _robot_class(robot)
+    half = cls.object_half_size if shape == "box" else SPHERE_RADIUS
+    obj = ObjectConfig(shape, half, cls.object_mass, tuple(cls.object_friction))
+    return ManipulationEnv(cls(**(robot_kwargs or {})), task_cls(obj), **kwargs)
 
 
 def _entries() -> dict[str, EnvEntry]:
     out = {}
-    for robot in ROBOTS:
-        default_len = getattr(_robot_class(robot), "max_episode_steps", 50)
-        for task, (_, _, long) in TASKS.items():
+    for robot, (_, tasks) in ROBOTS.items():
+        cls = _robot_class(robot)
+        for task in tasks:
             env_id = f"tbc/{robot}{task}-v0"
-            steps = LONG_EPISODE.get(robot, default_len) if long else default_len
+            steps = cls.long_episode_steps if TASKS[task][2] else cls.max_episode_steps
             out[env_id] = EnvEntry(env_id, robot, task, steps)
     return out
 

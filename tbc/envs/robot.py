@@ -46,6 +46,10 @@ class Robot(ABC):
         action_dim: Size of the action vector (all actions live in [-1, 1]).
         observation_dim: Size of the robot-specific observation vector.
         max_episode_steps: Default episode length.
+        long_episode_steps: Episode length of the button and platform tasks.
+        object_half_size: Half edge of this robot's cube (spheres have radius 0.025).
+        object_mass: Object mass (kg).
+        object_friction: Object friction (slide, torsion, roll).
 
     Example:
         >>> from tbc.envs.fetch import FetchRobot
@@ -61,6 +65,10 @@ class Robot(ABC):
     action_dim: int
     observation_dim: int
     max_episode_steps: int = 50
+    long_episode_steps: int = 80
+    object_half_size: float = 0.025
+    object_mass: float = 2.0
+    object_friction: tuple[float, float, float] = (1.0, 0.005, 0.0001)
 
     @property
     @abstractmethod
