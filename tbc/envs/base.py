@@ -25,7 +25,7 @@ def goal_distance(achieved_goal: np.ndarray, desired_goal: np.ndarray) -> np.nda
 
 def sparse_reward(achieved_goal: np.ndarray, desired_goal: np.ndarray, threshold: float = 0.05) -> np.ndarray:
     """0 where the goal is reached (distance < ``threshold``), -1 elsewhere; batched, float32."""
-    return -(goal_distance(achieved_goal, desired_goal) >= threshold).astype(np.float32)
+    return (goal_distance(achieved_goal, desired_goal) < threshold).astype(np.float32) - np.float32(1.0)
 
 
 class ManipulationEnv(GoalEnv):
@@ -33,7 +33,7 @@ class ManipulationEnv(GoalEnv):
 
     Observations are dicts of float32 arrays ``observation`` (robot layout), ``achieved_goal`` (object
     position, world frame) and ``desired_goal`` (goal, world frame). ``info`` holds ``is_success``
-    (numpy float32), ``sim_unstable`` (numpy bool) and, for the button task, ``button_pressed``.
+    (numpy float32), ``sim_unstable`` (0-d numpy bool array) and, for the button task, ``button_pressed``.
 
     ``reset(options={"task": spec})`` replays a :class:`~tbc.envs.TaskSpec` (or its dict form); without it
     the env samples one from the robot's workspace. ``env.unwrapped.task_spec`` is the current spec.
@@ -147,7 +147,7 @@ class ManipulationEnv(GoalEnv):
         self.task.after_step(self.model, self.data)
         unstable = self._unstable()
         if unstable:
-            obs = self._last_obs
+            obs = {k: v.copy() for k, v in self._last_obs.items()}
         else:
             obs = self._get_obs()
             self._last_obs = obs
@@ -190,9 +190,9 @@ class ManipulationEnv(GoalEnv):
 
     def _info(self, obs: dict[str, np.ndarray], *, unstable: bool) -> dict[str, Any]:
         d = goal_distance(obs["achieved_goal"], obs["desired_goal"])
-        info = {"is_success": np.float32(d < self.distance_threshold), "sim_unstable": np.bool_(unstable)}
+        info = {"is_success": np.float32(d < self.distance_threshold), "sim_unstable": np.array(bool(unstable))}
         if hasattr(self.task, "pressed"):
-            info["button_pressed"] = np.bool_(self.task.pressed)
+            info["button_pressed"] = np.array(bool(self.task.pressed))
         return info
 
     def _warning_count(self) -> int:

@@ -46,7 +46,7 @@ class GoalReward:
     def __call__(self, td) -> torch.Tensor:
         d = (td.get(self.achieved_goal_key) - td.get(self.goal_key)).norm(dim=-1, keepdim=True)
         if self.reward_type == "sparse":
-            return -(d >= self.threshold).to(torch.float32)
+            return (d < self.threshold).to(torch.float32) - 1.0
         return -d.to(torch.float32)
 
 

@@ -34,6 +34,7 @@ ROBOTS: dict[str, tuple[str, tuple[str, ...]]] = {
 }
 
 SPHERE_RADIUS = 0.025
+SPHERE_ROLLING_FRICTION = 0.003
 
 
 @dataclass(frozen=True)
@@ -73,7 +74,10 @@ def make_manipulation_env(robot: str, task: str, robot_kwargs: dict[str, Any] | 
     task_cls, shape, _ = TASKS[task]
     cls = _robot_class(robot)
     half = cls.object_half_size if shape == "box" else SPHERE_RADIUS
-    obj = ObjectConfig(shape, half, cls.object_mass, tuple(cls.object_friction))
+    friction = tuple(cls.object_friction)
+    if shape == "sphere":  # rolling resistance of a ball on a felt-covered table
+        friction = (friction[0], friction[1], SPHERE_ROLLING_FRICTION)
+    obj = ObjectConfig(shape, half, cls.object_mass, friction)
     return ManipulationEnv(cls(**(robot_kwargs or {})), task_cls(obj), **kwargs)
 
 

@@ -134,8 +134,10 @@ ROBOT_BASE_POS: tuple[float, float, float] = (-0.40, 0.0, 0.0)
 FLOOR_Z: float = -0.75
 TIMESTEP: float = 0.002
 
-ARM_KP: float = 800.0
-"""Arm servo stiffness [N m / rad] (critically damped)."""
+ARM_KP: tuple[float, ...] = (14000.0, 22000.0, 12000.0, 9500.0, 3100.0, 2300.0, 1100.0)
+"""Arm servo stiffness per joint [N m / rad] in kinematic order, critically damped: about
+(100 rad/s)^2 times each joint's reflected inertia, so every joint settles within a few control periods
+of 0.01 s (the 2 kg / 0.1 kg m^2 links make the shoulder joints' inertia 1-2 kg m^2)."""
 ARM_TORQUE_LIMIT: float = 300.0
 FINGER_KP: float = 1000.0
 """Finger servo stiffness [N / m] (critically damped)."""
@@ -182,9 +184,13 @@ _HAND_HALF = (0.04, 0.025, 0.04)  # gripper hand box (x = finger slide axis), sp
 _CENTER_OFFSET = 0.13  # gripper centre along the gripper axis
 _FINGER_POS = 0.0837  # finger mount along the gripper axis
 _FINGER_Y = 0.0065  # finger mount offset along the gripper y axis
-_PAD_HALF = (0.005, 0.006, 0.025)  # pad spans 0.087..0.137 along the gripper axis
+_PAD_HALF = (0.005, 0.01, 0.025)  # 2 cm wide pads spanning 0.087..0.137 along the gripper axis
 _PAD_Z = 0.112 - _FINGER_POS  # pad centre along the gripper axis, in the finger frame
-_PAD_X = 0.02 + _PAD_HALF[0]  # inner pad face at 0.02 when open: gap = 0.04 - 2 q
+_PAD_X = 0.02 + _PAD_HALF[0]
+# stiffer, harder contacts on the pads (priority 1: their parameters win over the object's), so a
+# squeezed object does not sink into them
+_PAD_SOLREF = (0.01, 1.0)
+_PAD_SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)  # inner pad face at 0.02 when open: gap = 0.04 - 2 q
 
 
 def _add_arm(spec: mujoco.MjSpec, base: mujoco._specs.MjsBody, arm: str) -> list[tuple[str, str]]:
@@ -248,7 +254,8 @@ def _add_arm(spec: mujoco.MjSpec, base: mujoco._specs.MjsBody, arm: str) -> list
         finger.explicitinertial = True
         finger.mass = _FINGER_MASS
         finger.inertia = _FINGER_INERTIA
-        finger.ipos = (sign * _PAD_X, 0.0, _PAD_Z)
+        pad_pos = (sign * _PAD_X, sign * _FINGER_Y, _PAD_Z)  # pads centred on the gripper's y = 0
+        finger.ipos = pad_pos
         finger.add_joint(
             name=fname,
             type=mujoco.mjtJoint.mjJNT_SLIDE,
@@ -261,14 +268,17 @@ def _add_arm(spec: mujoco.MjSpec, base: mujoco._specs.MjsBody, arm: str) -> list
         finger.add_geom(
             name=f"{finger.name}_pad",
             type=mujoco.mjtGeom.mjGEOM_BOX,
-            pos=(sign * _PAD_X, 0.0, _PAD_Z),
+            pos=pad_pos,
             size=_PAD_HALF,
             rgba=_GRIPPER_RGBA,
             friction=(1.0, 0.05, 0.001),
+            solref=_PAD_SOLREF,
+            solimp=_PAD_SOLIMP,
+            priority=1,
         )
         pairs.append((gripper.name, finger.name))
 
-    for jname in ARM_JOINTS[arm]:
+    for jname, kp in zip(ARM_JOINTS[arm], ARM_KP, strict=True):
         act = spec.add_actuator(
             name=jname,
             target=jname,
@@ -276,7 +286,7 @@ def _add_arm(spec: mujoco.MjSpec, base: mujoco._specs.MjsBody, arm: str) -> list
             forcelimited=mujoco.mjtLimited.mjLIMITED_TRUE,
             forcerange=(-ARM_TORQUE_LIMIT, ARM_TORQUE_LIMIT),
         )
-        act.set_to_position(kp=ARM_KP, dampratio=1.0, inheritrange=True)
+        act.set_to_position(kp=kp, dampratio=1.0, inheritrange=True)
     for fname in FINGER_JOINTS[arm]:
         act = spec.add_actuator(
             name=fname,

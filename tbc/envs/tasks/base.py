@@ -81,7 +81,7 @@ class Task:
             size=[o.half_size] * 3,
             mass=o.mass,
             friction=list(o.friction),
-            condim=4 if o.shape == "sphere" else 3,
+            condim=6 if o.shape == "sphere" else 3,
             rgba=[0.2, 0.2, 0.2, 1.0] if o.shape == "box" else [0.15, 0.3, 0.7, 1.0],
         )
         body.add_site(name="object0", size=[0.01] * 3, rgba=[1, 0, 0, 0])

@@ -28,7 +28,7 @@ class PlatformTask(PickAndPlaceTask):
         >>> from tbc.envs.tasks import PlatformTask
         >>> task = PlatformTask()
         >>> task.pocket_position(-0.75).round(3).tolist()
-        [0.277, -0.365, 0.042]
+        [0.287, -0.374, 0.04]
     """
 
     name = "PickAndPlacePlatform"
@@ -36,7 +36,7 @@ class PlatformTask(PickAndPlaceTask):
     half_width = 0.05
     thickness = 0.01
     clearance = 0.005
-    rim_height = 0.02
+    rim_height = 0.015
     rim_thickness = 0.005
 
     def __init__(self, obj=None, hinge_pos=(0.1, -0.2), angle_range=(-0.75, -0.75)) -> None:
@@ -50,7 +50,7 @@ class PlatformTask(PickAndPlaceTask):
     @property
     def pocket_offset(self) -> float:
         """Distance from the hinge to the pocket centre along the plate."""
-        return self.half_length - self.obj.half_size - 0.01
+        return self.half_length - self.obj.half_size - 0.02
 
     def plate_top(self) -> float:
         return self.clearance + self.thickness
@@ -74,7 +74,7 @@ class PlatformTask(PickAndPlaceTask):
             name="platform_plate", type=box, size=[self.half_length, self.half_width, self.thickness / 2],
             mass=0.5, rgba=[0.55, 0.4, 0.25, 1],
         )
-        d, w = self.pocket_offset, self.obj.half_size + 0.008
+        d, w = self.pocket_offset, self.obj.half_size + 0.015
         zr = self.thickness / 2 + self.rim_height / 2
         t, h = self.rim_thickness / 2, self.rim_height / 2
         for name, pos, size in (

@@ -1,0 +1,114 @@
+"""`ScriptedTeacher`: a hand-engineered phase machine usable as a TorchRL policy or on plain gymnasium."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+
+__all__ = ["ScriptedTeacher"]
+
+
+class ScriptedTeacher(TensorDictModuleBase):
+    """Base class of the scripted teachers: batched over envs, with a per-env phase that resets per episode.
+
+    Subclasses implement :meth:`_act` on numpy arrays. As a TorchRL policy the module reads
+    ``observation``, ``desired_goal`` and ``step_count`` (a phase resets where ``step_count == 0``; envs from
+    :func:`tbc.envs.make_env` carry a ``StepCounter``) and writes ``action`` and ``teacher_phase``.
+    On plain gymnasium use :meth:`act`.
+
+    Args:
+        env: A :class:`~tbc.envs.ManipulationEnv` (or a gymnasium wrapper of one) to read the scene
+            constants from (table frame, workspace, task geometry).
+        noise: Std of Gaussian noise added to the actions (diversity for datasets), clipped to [-1, 1].
+        seed: Seed of the noise generator.
+
+    Example:
+        >>> import gymnasium as gym
+        >>> import tbc.envs
+        >>> from tbc.teachers import make_teacher
+        >>> env = gym.make("tbc/FetchPush-v0")
+        >>> teacher = make_teacher(env)
+        >>> obs, _ = env.reset(seed=0)
+        >>> action = teacher.act(obs, first=True)
+        >>> action.shape
+        (4,)
+    """
+
+    phases: tuple[str, ...] = ()
+    in_keys = ["observation", "desired_goal", "step_count"]
+    out_keys = ["action", "teacher_phase"]
+
+    def __init__(self, env: Any, *, noise: float = 0.0, seed: int | None = None) -> None:
+        super().__init__()
+        if noise < 0:
+            raise ValueError(f"noise must be >= 0, got {noise!r}")
+        u = getattr(env, "unwrapped", env)
+        self.robot, self.task = u.robot, u.task
+        self.top = np.asarray(u.robot.table_top_center, dtype=np.float64)
+        self.action_dim = int(u.robot.action_dim)
+        self.noise = float(noise)
+        self._rng = np.random.default_rng(seed)
+        self._phase = np.zeros(0, dtype=np.int64)
+        self._memory: dict[str, np.ndarray] = {}
+
+    # -- numpy API ---------------------------------------------------------------------------
+    def act(self, obs: dict[str, np.ndarray], first: bool | np.ndarray = False) -> np.ndarray:
+        """Actions for one observation dict (or a batch of them); ``first`` marks episode starts."""
+        o = np.asarray(obs["observation"], dtype=np.float64)
+        g = np.asarray(obs["desired_goal"], dtype=np.float64)
+        single = o.ndim == 1
+        o2, g2 = np.atleast_2d(o), np.atleast_2d(g)
+        first = np.broadcast_to(np.asarray(first, dtype=bool), (o2.shape[0],))
+        a, _ = self.step_batch(o2, g2, first)
+        return a[0] if single else a
+
+    def step_batch(self, obs: np.ndarray, goal: np.ndarray, first: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Batched step: (actions [B, A], phase ids [B])."""
+        b = obs.shape[0]
+        if self._phase.shape[0] != b:
+            self._phase = np.zeros(b, dtype=np.int64)
+            self._memory = {}
+            first = np.ones(b, dtype=bool)
+        if first.any():
+            self._phase[first] = 0
+            self._reset_memory(first, obs, goal)
+        actions = np.zeros((b, self.action_dim))
+        for i in range(b):
+            actions[i] = self._act(i, obs[i], goal[i])
+        if self.noise:
+            actions += self._rng.normal(0.0, self.noise, size=actions.shape)
+        return np.clip(actions, -1.0, 1.0), self._phase.copy()
+
+    def phase_name(self, phase_id: int) -> str:
+        """Name of a phase id."""
+        return self.phases[phase_id]
+
+    # -- TorchRL API -------------------------------------------------------------------------
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        obs = td.get("observation")
+        shape = obs.shape[:-1]
+        o = obs.reshape(-1, obs.shape[-1]).detach().cpu().numpy().astype(np.float64)
+        g = td.get("desired_goal").reshape(-1, 3).detach().cpu().numpy().astype(np.float64)
+        sc = td.get("step_count", None)
+        first = np.zeros(o.shape[0], dtype=bool) if sc is None else (sc.reshape(-1).cpu().numpy() == 0)
+        a, phase = self.step_batch(o, g, first)
+        td.set("action", torch.as_tensor(a, dtype=obs.dtype, device=obs.device).reshape(*shape, self.action_dim))
+        td.set("teacher_phase", torch.as_tensor(phase, device=obs.device).reshape(shape))
+        return td
+
+    # -- for subclasses ----------------------------------------------------------------------
+    def _reset_memory(self, mask: np.ndarray, obs: np.ndarray, goal: np.ndarray) -> None:
+        """Clear per-env memory where ``mask`` (override to store more than the phase)."""
+
+    def _act(self, i: int, obs: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def _set_phase(self, i: int, name: str) -> None:
+        self._phase[i] = self.phases.index(name)
+
+    def _in_phase(self, i: int) -> str:
+        return self.phases[self._phase[i]]
