@@ -23,3 +23,18 @@ def test_quickstart(tmp_path):
     assert saved == json.loads(json.dumps(summary))
     assert all(t["goal_mismatch_m"] < 1e-3 and t["start_mismatch_xy_m"] < 1e-3 for t in saved["twins"])
     assert saved["random_rollout"]["steps"] == 50
+
+
+def test_collect_twins(tmp_path):
+    summary = _load("collect_twins").main(["--episodes", "2", "--chunk-size", "2", "--out", str(tmp_path / "tw")])
+    assert summary["episodes"] == 2 and summary["kept"] >= 2
+    assert (tmp_path / "tw" / "meta.json").exists()
+
+
+def test_collect_twins_help(capsys):
+    import pytest
+
+    with pytest.raises(SystemExit) as exc:
+        _load("collect_twins").main(["--help"])
+    assert exc.value.code == 0
+    assert "--teacher" in capsys.readouterr().out
