@@ -23,12 +23,16 @@ from typing import TYPE_CHECKING, Any
 from tbc._version import __version__
 from tbc.threads import limit_threads
 
-_SUBPACKAGES = ("envs", "transforms", "objectives", "collectors", "controllers")
+_SUBPACKAGES = (
+    "envs", "controllers", "teachers", "data", "models", "alignment", "modules", "transforms", "objectives", "collectors",
+)
 
 __all__ = ["__version__", "limit_threads", *_SUBPACKAGES]
 
 if TYPE_CHECKING:  # pragma: no cover
-    from tbc import collectors, controllers, envs, objectives, transforms  # noqa: F401
+    from tbc import (  # noqa: F401
+        alignment, collectors, controllers, data, envs, models, modules, objectives, teachers, transforms,
+    )
 
 
 def __getattr__(name: str) -> Any:

@@ -202,6 +202,17 @@ def test_batch_accepts_torch_and_checks_inputs():
         dtw_batch([np.zeros(2)], [np.zeros((2, 2))])
 
 
+def test_parallel_batch_keeps_torch_thread_count():
+    torch = pytest.importorskip("torch")
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        dtw_batch([np.zeros((3, 2))] * 4, [np.ones((5, 2))] * 4, parallel=True)
+        assert torch.get_num_threads() == 1  # numba's OpenMP layer would reset it to the core count
+    finally:
+        torch.set_num_threads(before)
+
+
 def test_batch_speed_5000_pairs():
     rng = np.random.default_rng(6)
     za = [rng.normal(size=(50, 15)) for _ in range(5000)]

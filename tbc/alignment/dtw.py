@@ -32,12 +32,14 @@ Example:
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Sequence
 
 import numpy as np
 from numba import njit, prange
 
 __all__ = ["dtw_path", "dtw_batch", "aligned_pairs", "linear_path"]
+
 
 # ----------------------------------------------------------------------------------------------------
 # numba kernels
@@ -256,7 +258,9 @@ def _dtw_batch_serial(za_all, a_off, zb_all, b_off, band, p_off, paths, lengths,
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def _dtw_batch_parallel(za_all, a_off, zb_all, b_off, band, p_off, paths, lengths, totals):  # pragma: no cover
+def _dtw_batch_parallel(
+    za_all, a_off, zb_all, b_off, band, p_off, paths, lengths, totals
+):  # pragma: no cover
     for p in prange(a_off.shape[0] - 1):
         za = za_all[a_off[p] : a_off[p + 1]]
         zb = zb_all[b_off[p] : b_off[p + 1]]
@@ -319,7 +323,7 @@ def _stack_latents(seqs: Sequence[np.ndarray], name: str) -> tuple[np.ndarray, n
     arrays = []
     for e, s in enumerate(seqs):
         a = np.asarray(s.detach().cpu().numpy() if hasattr(s, "detach") else s)
-        if a.ndim != 2 or a.shape[0] == 0:
+        if a.ndim != 2 or a.shape[0] == 0 or a.shape[1] == 0:
             raise ValueError(f"{name}[{e}] must be a non-empty 2-D array [T, latent], got shape {a.shape}")
         arrays.append(a)
     dims = {a.shape[1] for a in arrays}
@@ -350,7 +354,10 @@ def dtw_batch(
         zb_list: Sequences of robot b, each ``[T_b, d]``, same count and same ``d`` as ``za_list``.
         band: Optional Sakoe-Chiba half-width in steps of the longer sequence of each pair.
         parallel: Spread the pairs over numba's threads (``numba.set_num_threads``); off by default
-            because the machines tbc targets are small and shared.
+            because the machines tbc targets are small and shared. numba's OpenMP threading layer
+            resets the process's OpenMP thread count when it starts, which silently undoes
+            ``torch.set_num_threads(1)`` (measured: a small training loop became ~12x slower); if
+            torch is loaded, its thread count is restored after the call.
         return_costs: Also return the total path costs.
 
     Returns:
@@ -370,7 +377,9 @@ def dtw_batch(
         [[[0, 0], [1, 0], [2, 1]]]
     """
     if len(za_list) != len(zb_list):
-        raise ValueError(f"za_list and zb_list must have the same length, got {len(za_list)} and {len(zb_list)}")
+        raise ValueError(
+            f"za_list and zb_list must have the same length, got {len(za_list)} and {len(zb_list)}"
+        )
     if len(za_list) == 0:
         raise ValueError("za_list and zb_list must not be empty")
     w = _check_band(band)
@@ -384,8 +393,16 @@ def dtw_batch(
     buf = np.empty((int(p_off[-1]), 2), np.int64)
     lengths = np.empty(len(max_len), np.int64)
     totals = np.empty(len(max_len), np.float64)
-    kernel = _dtw_batch_parallel if parallel else _dtw_batch_serial
-    kernel(za_all, a_off, zb_all, b_off, w, p_off, buf, lengths, totals)
+    if parallel:
+        torch = sys.modules.get("torch")  # never imported here; only protected if already in use
+        torch_threads = torch.get_num_threads() if torch is not None else None
+        try:
+            _dtw_batch_parallel(za_all, a_off, zb_all, b_off, w, p_off, buf, lengths, totals)
+        finally:
+            if torch is not None and torch.get_num_threads() != torch_threads:
+                torch.set_num_threads(torch_threads)
+    else:
+        _dtw_batch_serial(za_all, a_off, zb_all, b_off, w, p_off, buf, lengths, totals)
     paths = [buf[p_off[p] : p_off[p] + lengths[p]] for p in range(len(lengths))]
     if return_costs:
         return paths, totals
@@ -457,7 +474,9 @@ def aligned_pairs(paths: Sequence[np.ndarray], *, global_index: bool = True) -> 
     for e, p in enumerate(paths):
         p = np.asarray(p)
         if p.ndim != 2 or p.shape[1] != 2 or p.shape[0] == 0 or p[0, 0] != 0 or p[0, 1] != 0:
-            raise ValueError(f"paths[{e}] must be a [k, 2] warping path starting at (0, 0), got shape {p.shape}")
+            raise ValueError(
+                f"paths[{e}] must be a [k, 2] warping path starting at (0, 0), got shape {p.shape}"
+            )
         ia.append(p[:, 0].astype(np.int64) + off_a)
         ib.append(p[:, 1].astype(np.int64) + off_b)
         if global_index:

@@ -1,0 +1,449 @@
+"""Training the shared feature space: paired autoencoders + cyclic DTW realignment (thesis §4.2.2).
+
+Procedure (one call of :func:`train_shared_space`):
+
+1. Split the twin episodes 80/20 into train/validation *episodes* (seeded), fit the standardisers on
+   the training steps only.
+2. Initial alignment: linear time alignment (:func:`tbc.alignment.linear_path`: every step of the longer
+   episode is paired with the step of the shorter one at the same relative time).
+3. For each cycle: (re-)initialise the parameters (every cycle when ``reinit_each_cycle``, else only
+   the first), train ``epochs_per_cycle`` epochs of Adam over all aligned pairs, evaluate on the
+   validation episodes, score the cycle, then realign the training episodes by exact DTW in the latent
+   space of the model just trained (cost = mean squared latent difference).
+4. Return the model of the best-scoring cycle.
+
+Validation metrics per cycle (all on standardised features; reconstruction/cross errors are per-element
+mean squared errors, ``sim`` is the mean squared latent distance summed over latent dims):
+
+* ``val_recon_a`` / ``val_recon_b``: autoencoding error over all validation steps (alignment-free).
+* ``val_cross_linear`` / ``val_sim_linear``: cross-decoding error ``(a->b + b->a) / 2`` and latent
+  distance on the validation pairs of the *linear* alignment (a fixed reference across cycles).
+* ``val_cross_dtw`` / ``val_sim_dtw``: the same on the validation pairs aligned by DTW in the latent
+  space of the model being evaluated.
+* ``val_cross`` = ``val_cross_dtw``; the default score is ``-val_cross``. A caller can pass
+  ``select_fn(model) -> float`` (higher is better; the real pipeline passes zero-shot success).
+
+Training metrics ``train_loss`` / ``train_recon_a`` / ``train_recon_b`` / ``train_sim`` are the last
+epoch's pair-weighted means of the loss terms exactly as :meth:`PairedAutoencoder.loss_standardized`
+defines them (reconstruction *summed* over features, so ``train_recon_a / n_a`` is comparable with
+``val_recon_a``); ``train_loss_curve`` holds ``train_loss`` per epoch. Timings (``train_seconds``,
+``train_pairs_per_second``, ``realign_seconds``, ``cycle_seconds``) are the only non-deterministic
+entries of the history.
+
+Example:
+    >>> import numpy as np
+    >>> from tbc.models import SharedSpaceConfig, train_shared_space
+    >>> rng = np.random.default_rng(0)
+    >>> eps_a = [rng.normal(size=(12, 3)) for _ in range(5)]
+    >>> eps_b = [rng.normal(size=(9, 4)) for _ in range(5)]
+    >>> cfg = SharedSpaceConfig(cycles=2, epochs_per_cycle=1, hidden=(8,), latent_dim=2)
+    >>> result = train_shared_space(eps_a, eps_b, cfg, progress=False)
+    >>> len(result.history), result.best_cycle in (0, 1)
+    (2, True)
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import os
+import tempfile
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from tqdm.auto import tqdm
+
+from tbc._version import __version__
+from tbc.alignment import aligned_pairs, dtw_batch, linear_path
+from tbc.models.paired_autoencoder import ACTIVATIONS, PairedAutoencoder
+
+__all__ = ["SharedSpaceConfig", "SharedSpaceResult", "make_features", "train_shared_space"]
+
+
+@dataclass
+class SharedSpaceConfig:
+    """Hyper-parameters of :func:`train_shared_space` (defaults: the 2019 settings).
+
+    Attributes:
+        cycles: Training cycles (train, evaluate, realign).
+        epochs_per_cycle: Epochs over all aligned training pairs per cycle.
+        batch_size: Pairs per Adam step.
+        lr: Adam learning rate.
+        lambda_sim: Weight of the latent similarity loss.
+        val_fraction: Fraction of episodes held out for validation (at least one episode).
+        reinit_each_cycle: Re-initialise parameters (and Adam) at the start of every cycle; if false
+            training continues from the previous cycle's weights.
+        dtw_band: Sakoe-Chiba half-width for the realignment (``None``: exact, unconstrained DTW).
+        dtw_parallel: Run the DTW over numba's threads.
+        hidden: Encoder hidden widths (decoder mirrored).
+        latent_dim: Size of the shared latent code.
+        activation: Hidden activation name (see :data:`tbc.models.ACTIVATIONS`).
+        std_floor: Standardiser std floor.
+        seed: Seed of the split, the initialisations and the batch order.
+
+    Example:
+        >>> from tbc.models import SharedSpaceConfig
+        >>> SharedSpaceConfig(cycles=3).epochs_per_cycle
+        80
+    """
+
+    cycles: int = 12
+    epochs_per_cycle: int = 80
+    batch_size: int = 128
+    lr: float = 1e-4
+    lambda_sim: float = 2.0
+    val_fraction: float = 0.2
+    reinit_each_cycle: bool = True
+    dtw_band: int | None = None
+    dtw_parallel: bool = False
+    hidden: tuple[int, ...] = (60, 60)
+    latent_dim: int = 15
+    activation: str = "relu"
+    std_floor: float = 1e-2
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        for name in ("cycles", "epochs_per_cycle", "batch_size", "latent_dim"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"{name} must be a positive int, got {v!r}")
+        for name in ("lr", "std_floor"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be a positive finite number, got {v!r}")
+        if not (
+            isinstance(self.lambda_sim, (int, float))
+            and math.isfinite(self.lambda_sim)
+            and self.lambda_sim >= 0
+        ):
+            raise ValueError(f"lambda_sim must be a non-negative finite number, got {self.lambda_sim!r}")
+        if not (isinstance(self.val_fraction, (int, float)) and 0 < self.val_fraction < 1):
+            raise ValueError(f"val_fraction must be in (0, 1), got {self.val_fraction!r}")
+        if self.dtw_band is not None and (
+            isinstance(self.dtw_band, bool) or not isinstance(self.dtw_band, int) or self.dtw_band < 0
+        ):
+            raise ValueError(f"dtw_band must be None or a non-negative int, got {self.dtw_band!r}")
+        if self.activation not in ACTIVATIONS:
+            raise ValueError(f"activation must be one of {sorted(ACTIVATIONS)}, got {self.activation!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ValueError(f"seed must be a non-negative int, got {self.seed!r}")
+        self.hidden = tuple(self.hidden)
+
+
+@dataclass
+class SharedSpaceResult:
+    """What :func:`train_shared_space` returns.
+
+    Attributes:
+        model: The model of the best cycle (eval mode).
+        best_cycle: Index of that cycle.
+        best_score: Its score (higher is better).
+        history: One dict of metrics per cycle (also written as JSON when asked).
+        train_episodes: Indices of the training episodes.
+        val_episodes: Indices of the validation episodes.
+        train_paths: The alignment (one path per training episode) the best model was trained on.
+    """
+
+    model: PairedAutoencoder
+    best_cycle: int
+    best_score: float
+    history: list[dict[str, Any]]
+    train_episodes: np.ndarray
+    val_episodes: np.ndarray
+    train_paths: list[np.ndarray] = field(repr=False)
+
+
+def make_features(observation: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
+    """Per-step input features of one robot: observation ⊕ desired goal along the last axis.
+
+    Raises:
+        ValueError: If the leading (time) shapes differ.
+
+    Example:
+        >>> import numpy as np
+        >>> from tbc.models import make_features
+        >>> make_features(np.zeros((50, 25)), np.ones((50, 3))).shape
+        (50, 28)
+    """
+    obs = np.asarray(observation)
+    goal = np.asarray(desired_goal)
+    if obs.shape[:-1] != goal.shape[:-1] or obs.ndim < 1:
+        raise ValueError(
+            f"observation {obs.shape} and desired_goal {goal.shape} must share their leading dimensions"
+        )
+    return np.concatenate([obs, goal], axis=-1)
+
+
+# ----------------------------------------------------------------------------------------------------
+# helpers
+# ----------------------------------------------------------------------------------------------------
+def _check_episodes(eps: Sequence[Any], name: str) -> list[np.ndarray]:
+    out = []
+    for e, x in enumerate(eps):
+        a = np.asarray(x.detach().cpu().numpy() if hasattr(x, "detach") else x, dtype=np.float64)
+        if a.ndim != 2 or a.shape[0] < 1:
+            raise ValueError(f"{name}[{e}] must be a 2-D array [T >= 1, features], got shape {a.shape}")
+        if not np.isfinite(a).all():
+            raise ValueError(f"{name}[{e}] contains NaN or inf")
+        out.append(a)
+    dims = {a.shape[1] for a in out}
+    if len(dims) > 1:
+        raise ValueError(f"all episodes of {name} must have the same number of features, got {sorted(dims)}")
+    return out
+
+
+def _seed(*parts: int) -> int:
+    return int(np.random.SeedSequence(list(parts)).generate_state(1, dtype=np.uint64)[0] % (2**63))
+
+
+class _Split:
+    """Concatenated standardised steps of a set of twin episodes."""
+
+    def __init__(self, model: PairedAutoencoder, eps_a: list[np.ndarray], eps_b: list[np.ndarray]) -> None:
+        self.len_a = np.array([len(x) for x in eps_a])
+        self.len_b = np.array([len(x) for x in eps_b])
+        with torch.no_grad():
+            self.s_a = model.scaler_a(torch.as_tensor(np.concatenate(eps_a), dtype=torch.float32))
+            self.s_b = model.scaler_b(torch.as_tensor(np.concatenate(eps_b), dtype=torch.float32))
+        self.linear_paths = [linear_path(int(n), int(m)) for n, m in zip(self.len_a, self.len_b, strict=True)]
+
+    @torch.no_grad()
+    def latents(self, model: PairedAutoencoder) -> tuple[torch.Tensor, torch.Tensor]:
+        return model.encoder_a(self.s_a), model.encoder_b(self.s_b)
+
+    def dtw_paths(
+        self, z_a: torch.Tensor, z_b: torch.Tensor, band: int | None, parallel: bool
+    ) -> tuple[list, np.ndarray]:
+        za = np.split(z_a.detach().cpu().double().numpy(), np.cumsum(self.len_a)[:-1])
+        zb = np.split(z_b.detach().cpu().double().numpy(), np.cumsum(self.len_b)[:-1])
+        return dtw_batch(za, zb, band=band, parallel=parallel, return_costs=True)
+
+    @torch.no_grad()
+    def pair_metrics(
+        self, model: PairedAutoencoder, z_a: torch.Tensor, z_b: torch.Tensor, paths: list
+    ) -> dict[str, float]:
+        ia, ib = (torch.as_tensor(i) for i in aligned_pairs(paths))
+        za, zb = z_a[ia], z_b[ib]
+        cross_ab = (model.decoder_b(za) - self.s_b[ib]).pow(2).mean()
+        cross_ba = (model.decoder_a(zb) - self.s_a[ia]).pow(2).mean()
+        return {
+            "cross": float((cross_ab + cross_ba) / 2),
+            "cross_a_to_b": float(cross_ab),
+            "cross_b_to_a": float(cross_ba),
+            "sim": float((za - zb).pow(2).sum(-1).mean()),
+        }
+
+
+def _write_json_atomic(path: Path, data: dict[str, Any]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            json.dump(data, f, indent=1)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+# ----------------------------------------------------------------------------------------------------
+# training
+# ----------------------------------------------------------------------------------------------------
+def train_shared_space(
+    episodes_a: Sequence[np.ndarray],
+    episodes_b: Sequence[np.ndarray],
+    config: SharedSpaceConfig | None = None,
+    *,
+    layout: Mapping[str, Any] | None = None,
+    select_fn: Callable[[PairedAutoencoder], float] | None = None,
+    history_path: str | os.PathLike | None = None,
+    progress: bool = True,
+) -> SharedSpaceResult:
+    """Learn the shared feature space from twin episodes (see the module docstring for the procedure).
+
+    Args:
+        episodes_a: Robot a's episodes, each ``[T_a, n_a]`` raw features (observation ⊕ desired goal).
+        episodes_b: Robot b's twin episodes, each ``[T_b, n_b]``, same count and order.
+        config: Hyper-parameters (default :class:`SharedSpaceConfig`).
+        layout: Observation layout stored in the model (see :class:`PairedAutoencoder`).
+        select_fn: ``select_fn(model) -> float`` scoring a trained cycle's model (higher is better),
+            called in eval mode; default ``-val_cross``. Ties keep the earlier cycle.
+        history_path: If given, the JSON history is (re)written there after every cycle.
+        progress: Show a tqdm progress bar over epochs.
+
+    Returns:
+        A :class:`SharedSpaceResult`; the same seed and data give the same result.
+
+    Raises:
+        ValueError: On mismatched or malformed episodes, fewer than 2 episode pairs, or a score that is
+            not a finite number.
+        TypeError: If ``select_fn`` is not callable.
+
+    Example:
+        >>> import numpy as np
+        >>> from tbc.models import SharedSpaceConfig, train_shared_space
+        >>> eps = [np.random.default_rng(i).normal(size=(10, 2)) for i in range(4)]
+        >>> res = train_shared_space(eps, eps, SharedSpaceConfig(cycles=1, epochs_per_cycle=2), progress=False)
+        >>> sorted(k for k in res.history[0] if k.startswith("val_cross") and k.count("_") < 3)
+        ['val_cross', 'val_cross_dtw', 'val_cross_linear']
+    """
+    cfg = config if config is not None else SharedSpaceConfig()
+    if not isinstance(cfg, SharedSpaceConfig):
+        raise TypeError(f"config must be a SharedSpaceConfig, got {type(cfg).__name__}")
+    if select_fn is not None and not callable(select_fn):
+        raise TypeError(f"select_fn must be callable, got {type(select_fn).__name__}")
+    eps_a = _check_episodes(episodes_a, "episodes_a")
+    eps_b = _check_episodes(episodes_b, "episodes_b")
+    if len(eps_a) != len(eps_b):
+        raise ValueError(
+            f"episodes_a and episodes_b must hold the same number of episodes, got {len(eps_a)} and {len(eps_b)}"
+        )
+    n_eps = len(eps_a)
+    if n_eps < 2:
+        raise ValueError(f"need at least 2 twin episodes (train + validation), got {n_eps}")
+
+    # --- split (episodes), model, standardisers fitted on the training split only
+    perm = np.random.default_rng(_seed(cfg.seed, 0)).permutation(n_eps)
+    n_val = min(max(1, int(round(cfg.val_fraction * n_eps))), n_eps - 1)
+    val_idx, train_idx = np.sort(perm[:n_val]), np.sort(perm[n_val:])
+    tr_a, tr_b = [eps_a[i] for i in train_idx], [eps_b[i] for i in train_idx]
+    va_a, va_b = [eps_a[i] for i in val_idx], [eps_b[i] for i in val_idx]
+    model = PairedAutoencoder(
+        eps_a[0].shape[1],
+        eps_b[0].shape[1],
+        hidden=cfg.hidden,
+        latent_dim=cfg.latent_dim,
+        activation=cfg.activation,
+        std_floor=cfg.std_floor,
+        layout=layout,
+    )
+    model.fit_scalers(np.concatenate(tr_a), np.concatenate(tr_b))
+    train, val = _Split(model, tr_a, tr_b), _Split(model, va_a, va_b)
+    train_paths = train.linear_paths
+
+    history: list[dict[str, Any]] = []
+    best_score, best_cycle, best_state, best_paths = -math.inf, -1, None, train_paths
+    record: dict[str, Any] = {
+        "tbc_version": __version__,
+        "config": asdict(cfg),
+        "layout": model.layout,
+        "train_episodes": train_idx.tolist(),
+        "val_episodes": val_idx.tolist(),
+        "cycles": history,
+    }
+    optimizer = None
+    bar = tqdm(
+        total=cfg.cycles * cfg.epochs_per_cycle, disable=not progress, desc="shared space", unit="epoch"
+    )
+    try:
+        for cycle in range(cfg.cycles):
+            t_cycle = time.perf_counter()
+            if cycle == 0 or cfg.reinit_each_cycle:
+                with torch.random.fork_rng(devices=[]):
+                    torch.manual_seed(_seed(cfg.seed, 1, cycle))
+                    model.reset_parameters()
+                optimizer = torch.optim.Adam(model.parameters(), lr=cfg.lr)
+            assert optimizer is not None  # set in cycle 0
+            ia, ib = (torch.as_tensor(i) for i in aligned_pairs(train_paths))
+            n_pairs = len(ia)
+            gen = torch.Generator().manual_seed(_seed(cfg.seed, 2, cycle))
+            model.train()
+            curve: list[float] = []
+            t_train = time.perf_counter()
+            for _epoch in range(cfg.epochs_per_cycle):
+                order = torch.randperm(n_pairs, generator=gen)
+                sums = torch.zeros(4, dtype=torch.float64)
+                for start in range(0, n_pairs, cfg.batch_size):
+                    sel = order[start : start + cfg.batch_size]
+                    terms = model.loss_standardized(
+                        train.s_a[ia[sel]], train.s_b[ib[sel]], lambda_sim=cfg.lambda_sim
+                    )
+                    optimizer.zero_grad(set_to_none=True)
+                    terms.total.backward()
+                    optimizer.step()
+                    sums += torch.stack([t.detach() for t in terms]).double() * len(sel)
+                epoch_means = (sums / n_pairs).tolist()
+                curve.append(epoch_means[0])
+                bar.update(1)
+                bar.set_postfix(cycle=cycle, loss=f"{epoch_means[0]:.4f}")
+            train_seconds = time.perf_counter() - t_train
+
+            # --- validation
+            model.eval()
+            with torch.no_grad():
+                vz_a, vz_b = val.latents(model)
+                rec_a = float((model.decoder_a(vz_a) - val.s_a).pow(2).mean())
+                rec_b = float((model.decoder_b(vz_b) - val.s_b).pow(2).mean())
+                lin = val.pair_metrics(model, vz_a, vz_b, val.linear_paths)
+                val_dtw_paths, _ = val.dtw_paths(vz_a, vz_b, cfg.dtw_band, cfg.dtw_parallel)
+                dtw = val.pair_metrics(model, vz_a, vz_b, val_dtw_paths)
+            metrics: dict[str, Any] = {
+                "cycle": cycle,
+                "n_train_pairs": int(n_pairs),
+                "train_loss": epoch_means[0],
+                "train_recon_a": epoch_means[1],
+                "train_recon_b": epoch_means[2],
+                "train_sim": epoch_means[3],
+                "train_loss_curve": curve,
+                "train_seconds": train_seconds,
+                "train_pairs_per_second": n_pairs * cfg.epochs_per_cycle / max(train_seconds, 1e-9),
+                "val_recon_a": rec_a,
+                "val_recon_b": rec_b,
+                "val_cross_linear": lin["cross"],
+                "val_sim_linear": lin["sim"],
+                "val_cross_dtw": dtw["cross"],
+                "val_cross_dtw_a_to_b": dtw["cross_a_to_b"],
+                "val_cross_dtw_b_to_a": dtw["cross_b_to_a"],
+                "val_sim_dtw": dtw["sim"],
+                "val_cross": dtw["cross"],
+            }
+            state = copy.deepcopy(model.state_dict())
+            if select_fn is not None:
+                raw = select_fn(model)
+                if (
+                    isinstance(raw, bool)
+                    or not isinstance(raw, (int, float, np.number))
+                    or not math.isfinite(float(raw))
+                ):
+                    raise ValueError(f"select_fn must return a finite number, got {raw!r} at cycle {cycle}")
+                score = float(raw)
+            else:
+                score = -metrics["val_cross"]
+            metrics["score"] = score
+            if score > best_score:
+                best_score, best_cycle, best_state, best_paths = score, cycle, state, train_paths
+
+            # --- realign the training episodes in the latent space of this cycle's model
+            if cycle + 1 < cfg.cycles:
+                t_dtw = time.perf_counter()
+                z_a, z_b = train.latents(model)
+                train_paths, costs = train.dtw_paths(z_a, z_b, cfg.dtw_band, cfg.dtw_parallel)
+                metrics["realign_seconds"] = time.perf_counter() - t_dtw
+                metrics["realign_cost_mean"] = float(np.mean(costs))
+                metrics["realign_pairs"] = int(sum(len(p) for p in train_paths))
+            metrics["cycle_seconds"] = time.perf_counter() - t_cycle
+            history.append(metrics)
+            record["best_cycle"], record["best_score"] = best_cycle, best_score
+            if history_path is not None:
+                _write_json_atomic(Path(history_path), record)
+    finally:
+        bar.close()
+
+    model.load_state_dict(best_state)
+    model.eval()
+    return SharedSpaceResult(
+        model=model,
+        best_cycle=best_cycle,
+        best_score=best_score,
+        history=history,
+        train_episodes=train_idx,
+        val_episodes=val_idx,
+        train_paths=best_paths,
+    )
