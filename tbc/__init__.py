@@ -24,14 +24,16 @@ from tbc._version import __version__
 from tbc.threads import limit_threads
 
 _SUBPACKAGES = (
-    "envs", "controllers", "teachers", "data", "models", "alignment", "modules", "transforms", "objectives", "collectors",
+    "envs", "controllers", "teachers", "data", "models", "alignment", "modules", "replay", "transforms",
+    "objectives", "collectors", "training",
 )
 
 __all__ = ["__version__", "limit_threads", *_SUBPACKAGES]
 
 if TYPE_CHECKING:  # pragma: no cover
     from tbc import (  # noqa: F401
-        alignment, collectors, controllers, data, envs, models, modules, objectives, teachers, transforms,
+        alignment, collectors, controllers, data, envs, models, modules, objectives, replay, teachers, training,
+        transforms,
     )
 
 

@@ -360,31 +360,45 @@ class EpisodeWriter:
         if batch.get(self.done_key, None) is None:
             raise ValueError(f"batch has no {self.done_key!r} entry")
         rows = batch.reshape(-1, batch.shape[-1]) if batch.batch_dims > 1 else batch.unsqueeze(0)
+        n_rows, length = rows.shape
         done = self._flat(rows.get(self.done_key), rows.shape).bool()
         traj = None
         if self.traj_key is not None and rows.get(self.traj_key, None) is not None:
             traj = self._flat(rows.get(self.traj_key), rows.shape)
-        finished: list[TensorDictBase] = []
-        length = rows.shape[1]
-        for i in range(rows.shape[0]):
-            cut = done[i].clone()
-            if traj is not None:  # a new trajectory id also starts a segment
-                cut[:-1] |= traj[i, 1:] != traj[i, :-1]
-            ends = (cut.nonzero(as_tuple=True)[0] + 1).tolist()
+        cut = done.clone()
+        if traj is not None:  # a new trajectory id also starts a segment
+            cut[:, :-1] |= traj[:, 1:] != traj[:, :-1]
+        flat = rows.reshape(-1)
+        whole: list[torch.Tensor] = []  # episodes entirely inside this batch: flat indices
+        joined: list[tuple[list[TensorDictBase], torch.Tensor, bool]] = []  # (earlier pieces, indices, mark)
+        tails: list[tuple[Any, list[TensorDictBase], torch.Tensor]] = []
+        cut_list, done_list = cut.tolist(), done.tolist()
+        for i in range(n_rows):
+            ends = [j + 1 for j, c in enumerate(cut_list[i]) if c]
             starts = [0, *ends]
             if not ends or ends[-1] != length:
                 ends.append(length)
             for start, end in zip(starts, ends, strict=False):
                 key = ("traj", int(traj[i, start])) if traj is not None else ("row", i)
-                pieces = self._pending.pop(key, [])
-                pieces.append(rows[i, start:end])
-                if bool(done[i, end - 1]):
-                    finished.append(pieces[0] if len(pieces) == 1 else torch.cat(pieces, 0))
-                elif traj is not None and end < length:
-                    # the trajectory id changed without a done flag: keep the piece as its own episode
-                    finished.append(self._mark_done(torch.cat(pieces, 0)))
+                pending = self._pending.pop(key, [])
+                idx = torch.arange(i * length + start, i * length + end)
+                if done_list[i][end - 1]:
+                    if pending:
+                        joined.append((pending, idx, False))
+                    else:
+                        whole.append(idx)
+                elif end < length:  # the trajectory id changed without a done flag
+                    joined.append((pending, idx, True))
                 else:
-                    self._pending[key] = pieces
+                    tails.append((key, pending, idx))
+        finished: list[TensorDictBase] = []
+        if whole:
+            finished.append(flat[torch.cat(whole)])
+        for pending, idx, mark in joined:
+            episode = torch.cat([*pending, flat[idx]], 0)
+            finished.append(self._mark_done(episode) if mark else episode)
+        for key, pending, idx in tails:
+            self._pending[key] = [*pending, flat[idx]]
         return self._write(finished)
 
     def _mark_done(self, episode: TensorDictBase) -> TensorDictBase:
@@ -406,9 +420,11 @@ class EpisodeWriter:
             return 0
         data = episodes[0] if len(episodes) == 1 else torch.cat(episodes, 0)
         capacity = getattr(getattr(self.buffer, "_storage", None), "max_size", None)
-        longest = max(ep.shape[0] for ep in episodes)
-        if capacity is not None and longest > capacity:
-            raise ValueError(f"an episode of {longest} steps does not fit a buffer of {capacity}")
+        if capacity is not None:
+            ends = data.get(self.done_key).reshape(data.shape[0], -1)[:, 0].nonzero().squeeze(-1)
+            lengths = torch.diff(ends, prepend=torch.tensor([-1])) if len(ends) else torch.tensor([data.shape[0]])
+            if int(lengths.max()) > capacity:
+                raise ValueError(f"an episode of {int(lengths.max())} steps does not fit a buffer of {capacity}")
         self.buffer.extend(data)
         return data.shape[0]
 
@@ -434,7 +450,8 @@ def sample_with_demos(
     """Sample from an agent buffer and a demo buffer and concatenate, marking the demo rows.
 
     Both buffers relabel with HER at sample time (TBC relabels the demos too). The result has
-    ``agent_batch_size`` agent rows (``is_demo`` False) followed by ``demo_batch_size`` demo rows.
+    ``agent_batch_size`` agent rows (``is_demo`` False) followed by ``demo_batch_size`` demo rows
+    (build the buffers with these batch sizes; TorchRL warns when ``sample(n)`` differs from it).
 
     Raises:
         ValueError: If a batch size is negative or both are 0.
@@ -459,7 +476,8 @@ def sample_with_demos(
     parts = []
     for rb, n, flag in ((agent_buffer, agent_batch_size, False), (demo_buffer, demo_batch_size, True)):
         if n:
-            part = rb.sample(n)
+            # sampling the buffer's own batch size avoids TorchRL's "conflicting batch_sizes" warning
+            part = rb.sample() if getattr(rb, "_batch_size", None) == n else rb.sample(n)
             if "index" in part.keys():
                 part = part.exclude("index")
             part.set(is_demo_key, torch.full(part.batch_size, flag, dtype=torch.bool, device=part.device))

@@ -1,0 +1,91 @@
+"""Tests of tbc.modules.actor_critic (goal-conditioned networks, exploration module)."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from tbc.modules import GaussianEpsilonRandomModule, make_ddpg_actor_critic
+
+torch.set_num_threads(1)
+
+
+def _td(B=64, obs=6, goal=3, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    return TensorDict({"observation": torch.randn(B, obs, generator=g) * 10,
+                       "desired_goal": torch.randn(B, goal, generator=g)}, [B])
+
+
+def test_default_architecture_and_keys():
+    ac = make_ddpg_actor_critic(6, 3, 4)
+    linears = [m for m in ac.actor.module.mlp if isinstance(m, torch.nn.Linear)]
+    assert [(lin.in_features, lin.out_features) for lin in linears] == [(9, 256), (256, 256), (256, 256), (256, 4)]
+    clin = [m for m in ac.critic.module.mlp if isinstance(m, torch.nn.Linear)]
+    assert clin[0].in_features == 13 and clin[-1].out_features == 1
+    assert ac.actor.in_keys == ["observation", "desired_goal"] and ac.actor.out_keys == ["action"]
+    assert ac.critic.in_keys == ["observation", "desired_goal", "action"]
+    assert ac.critic.out_keys == ["state_action_value"]
+
+
+def test_actor_bounded_and_normalisers_shared():
+    torch.manual_seed(0)
+    ac = make_ddpg_actor_critic(6, 3, 4, hidden=(32,))
+    td = _td()
+    assert ac.actor.module.obs_normalizer is ac.critic.module.obs_normalizer is ac.obs_normalizer
+    assert ac.actor.module.goal_normalizer is ac.critic.module.goal_normalizer is ac.goal_normalizer
+    a = ac.actor(td.clone())["action"]
+    assert a.abs().max() <= 1
+    ac.update_normalizers(td)
+    assert float(ac.obs_normalizer.count) == 64 and float(ac.goal_normalizer.count) == 64
+    assert not torch.equal(ac.actor(td.clone())["action"], a)  # the normaliser is used inside
+
+
+def test_goal_enters_inside_the_module():
+    torch.manual_seed(0)
+    ac = make_ddpg_actor_critic(6, 3, 2, hidden=(32,))
+    td = _td()
+    td2 = td.clone()
+    td2["desired_goal"] = td2["desired_goal"] + 1.0
+    assert not torch.allclose(ac.actor(td.clone())["action"], ac.actor(td2)["action"])
+
+
+def test_exploration_statistics_and_deterministic_passthrough():
+    torch.manual_seed(0)
+    n = 20000
+    base = torch.zeros(n, 2)
+
+    def run(module, action):
+        return module(TensorDict({"action": action.clone()}, [n]))["action"]
+
+    gauss = run(GaussianEpsilonRandomModule(sigma=0.2, random_eps=0.0), base)
+    assert abs(gauss.std().item() - 0.2) < 0.005 and abs(gauss.mean().item()) < 0.005
+    clipped = run(GaussianEpsilonRandomModule(sigma=0.2, random_eps=0.0), torch.full((n, 2), 0.95))
+    assert clipped.max() <= 1.0 and (clipped == 1.0).float().mean() > 0.3
+    rand = run(GaussianEpsilonRandomModule(sigma=0.0, random_eps=0.3), base)
+    replaced = (rand != 0).any(-1).float().mean().item()
+    assert abs(replaced - 0.3) < 0.015
+    uniform = rand[(rand != 0).any(-1)]
+    assert uniform.min() >= -1 and uniform.max() <= 1 and abs(uniform.std().item() - (1 / 3) ** 0.5) < 0.02
+    explore = GaussianEpsilonRandomModule(sigma=0.2, random_eps=0.3)
+    assert run(explore, base).abs().max() <= 1
+    for mode in (ExplorationType.DETERMINISTIC, ExplorationType.MODE, ExplorationType.MEAN):
+        with set_exploration_type(mode):
+            assert torch.equal(run(explore, base), base)
+
+
+def test_exploration_policy_runs():
+    ac = make_ddpg_actor_critic(6, 3, 2, hidden=(8,))
+    with set_exploration_type(ExplorationType.RANDOM):
+        a = ac.exploration_policy(_td())["action"]
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        b = ac.exploration_policy(_td())["action"]
+    assert a.abs().max() <= 1 and torch.equal(b, ac.actor(_td())["action"])
+
+
+@pytest.mark.parametrize("kwargs", [{"obs_dim": 0}, {"hidden": (0,)}, {"hidden": 64}, {"random_eps": 2.0}])
+def test_builder_validation(kwargs):
+    args = {"obs_dim": 3, "goal_dim": 2, "action_dim": 1, **kwargs}
+    with pytest.raises(ValueError):
+        make_ddpg_actor_critic(**args)
