@@ -2,15 +2,28 @@
 
 :class:`DifferentialIK` maps desired site positions (and orientations) of one or more arms to joint
 position targets with one damped-least-squares step per call from the current state, using
-:func:`mujoco.mj_jacSite`. It is meant to run inside environment steps (about 10-20 us per arm, see
-the report in the module tests), in a closed loop with the model's position servos: call it once per
-control period, write the result to the arm actuators' ``ctrl``, step the physics.
+:func:`mujoco.mj_jacSite`. It is meant to run inside environment steps (about 15-30 us per arm), in a
+closed loop with the model's position servos: call it once per control period (0.01 s), write the result
+to the arm actuators' ``ctrl``, step the physics. Targets are reached within 5 mm in about 0.15-0.3 s.
 
-The constrained YuMi (the student in the transfer experiments) keeps both grippers pointing straight
-down with their finger slide axis along world y, side by side along y; :func:`constrained_gripper_targets`
-turns a grasp centre and a gripper distance into the two gripper-centre targets and
-:data:`CONSTRAINED_QUAT` holds the fixed orientations. With that orientation the outer faces of the
-(closed or open) finger pads face each other, so a 5 cm box is squeezed between the two grippers.
+The constrained YuMi (the student in the transfer experiments) keeps its two grippers side by side along
+world y with fixed orientations (:data:`CONSTRAINED_QUAT`): pointing down, finger slide axis along world x
+(as in the ready configuration), tilted by :data:`TILT` (20 deg) about world x with the fingertips
+toward each other. The grippers' side faces (both 3 cm finger pads, which the model turns by the same
+angle so that they are vertical here) then face each other, so a 5 cm box is squeezed between the two
+grippers: the pads touch it at a gripper distance of about 0.067 m, and the :data:`GAP_RANGE` minimum of
+0.05 m squeezes it. The tilt keeps the wrists (2.7 cm off the flange axis) on the outer side; pointing
+straight down, the natural arm postures put both wrists inward, where they collide at gaps below about
+0.12 m. :func:`constrained_gripper_targets` turns a grasp centre and a gap into the two gripper-centre
+targets, :data:`CONSTRAINED_REST_QPOS` is a matching reset posture, :func:`make_yumi_ik` builds the
+controller.
+
+Measured limits (see tests/test_ik.py): hold the fingers slightly closed (0.005 m) so that
+both pads of a gripper land on a 5 cm box's face; a squeezed 2 kg box is carried without slip at
+0.2 m/s but slips about 1 cm per 6 cm of lift at 0.5 m/s (the arm servos' damping lowers the squeeze
+while moving). With the fixed orientation, the left gripper loses up to about 10 deg of orientation when
+it crosses to y < 0.02 at mid height, and targets close to the shoulders and high (x = -0.15, z = 0.25)
+are missed by 5-10 mm.
 
 Example:
     >>> import mujoco
@@ -28,25 +41,31 @@ Example:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import mujoco
 import numpy as np
 
-from tbc.envs.yumi_model import ARM_JOINTS, ARMS, GRIPPER_SITES, READY_QPOS
+from tbc.envs.yumi_model import ARM_JOINTS, ARMS, GRIPPER_SITES, PAD_TILT, READY_QPOS
 
 __all__ = [
     "DifferentialIK",
     "CONSTRAINED_QUAT",
+    "CONSTRAINED_REST_QPOS",
     "GAP_RANGE",
+    "TILT",
     "constrained_gripper_targets",
     "make_yumi_ik",
 ]
 
-# Gripper frame axes in world (columns x, y, z): pointing down (z_g = -z), slide axis along world y.
-# Left: x_g = -y_w; right: x_g = +y_w (each the wrist rotation closest to the ready configuration).
-_R_LEFT = np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
-_R_RIGHT = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+# Gripper frame axes in world (columns x, y, z). Base: pointing down (z_g = -z_w), finger slide axis x_g
+# along world x (left x_g = +x_w, right x_g = -x_w); then tilted by TILT about world x, fingertips inward.
+TILT: float = PAD_TILT
+"""Inward tilt [rad] of the constrained grippers about world x (= :data:`~tbc.envs.yumi_model.PAD_TILT`)."""
+_C, _S = float(np.cos(TILT)), float(np.sin(TILT))
+_R_LEFT = np.array([[1.0, 0.0, 0.0], [0.0, -_C, -_S], [0.0, _S, -_C]])
+_R_RIGHT = np.array([[-1.0, 0.0, 0.0], [0.0, _C, _S], [0.0, _S, -_C]])
 
 
 def _mat2quat(mat: np.ndarray) -> np.ndarray:
@@ -59,13 +78,24 @@ CONSTRAINED_QUAT: dict[str, tuple[float, ...]] = {
     "l": tuple(float(v) for v in _mat2quat(_R_LEFT)),
     "r": tuple(float(v) for v in _mat2quat(_R_RIGHT)),
 }
-"""Fixed gripper orientations (w, x, y, z) of the constrained YuMi: pointing down, finger slide axis along y."""
+"""Fixed gripper orientations (w, x, y, z) of the constrained YuMi: pointing down, finger slide axis along
+world x, tilted by :data:`TILT` about x with the fingertips inward (left tip toward -y, right toward +y)."""
+
+CONSTRAINED_REST_QPOS: dict[str, tuple[float, ...]] = {
+    "l": (0.2155, 0.0779, 0.3588, 0.3478, -0.3477, 0.1796, -2.5972),
+    "r": (0.1079, 0.0912, -0.7033, 0.348, 0.5292, 0.1914, -0.7069),
+}
+"""A configuration per arm with the :data:`CONSTRAINED_QUAT` orientations (grippers at (0.05, +-0.06, 0.12)),
+close to :data:`~tbc.envs.yumi_model.READY_QPOS`, wrists on the outer side: the constrained env's reset
+posture and the nullspace rest posture of :func:`make_yumi_ik` with the constrained orientation."""
 
 GAP_RANGE: tuple[float, float] = (0.05, 0.20)
 """Gripper-centre distance range of the constrained YuMi [m]."""
 
 
-def constrained_gripper_targets(grasp_centre: Sequence[float] | np.ndarray, gap: float) -> tuple[np.ndarray, np.ndarray]:
+def constrained_gripper_targets(
+    grasp_centre: Sequence[float] | np.ndarray, gap: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Left/right gripper-centre targets for a grasp centre and a gripper distance, aligned along world y.
 
     The left arm is on the +y side: ``left = centre + (0, gap/2, 0)``, ``right = centre - (0, gap/2, 0)``.
@@ -116,16 +146,19 @@ class DifferentialIK:
             controls positions only (7-DoF arms then use the nullspace for the rest).
         rot_weight: Weight of the rotation error [m/rad] relative to the position error.
         nullspace_gain: Gain of the pull toward ``rest_qpos`` in the Jacobian's nullspace (0 disables).
-        rest_qpos: Rest configuration per arm for the nullspace pull (default: the current
-            configuration at construction is not used; pass one when ``nullspace_gain > 0``).
-        max_pos_step: Clip of the position error per call [m] (``None``: no clip). With a 0.01 s control
-            period, 0.015 m bounds the commanded TCP speed near the real YuMi's 1.5 m/s.
+        rest_qpos: Rest configuration per arm for the nullspace pull (required when
+            ``nullspace_gain != 0``).
+        max_pos_step: Clip of the position error per call [m] (``None``: no clip). With the tbc YuMi
+            servos and a 0.01 s control period, 0.03 m gives a peak TCP speed of about 1.3 m/s (the real
+            YuMi's limit is 1.5 m/s), 0.015 m about 0.6 m/s; unclipped, about 5 m/s. It also bounds the
+            force with which a blocked gripper presses (the servos are stiff).
         max_rot_step: Clip of the rotation error per call [rad] (``None``: no clip).
         max_joint_step: Clip of ``max |dq|`` per call [rad] (scalar or per joint; the step is scaled, its
             direction kept; ``None``: no clip).
 
     Raises:
-        ValueError: On unknown names, mismatched lengths, or non-positive damping.
+        ValueError: On unknown names, mismatched lengths, arms with different joint counts, or
+            non-positive damping.
 
     Example:
         >>> import mujoco
@@ -146,19 +179,21 @@ class DifferentialIK:
         model: mujoco.MjModel,
         site_names: Sequence[str],
         joint_names: Sequence[Sequence[str]],
-        damping: float = 0.05,
+        damping: float = 0.02,
         orientation: Sequence[Sequence[float]] | None = None,
-        rot_weight: float = 0.2,
+        rot_weight: float = 0.5,
         nullspace_gain: float = 0.0,
         rest_qpos: Sequence[Sequence[float]] | None = None,
-        max_pos_step: float | None = 0.015,
-        max_rot_step: float | None = 0.1,
+        max_pos_step: float | None = 0.03,
+        max_rot_step: float | None = 0.2,
         max_joint_step: float | Sequence[float] | None = None,
     ) -> None:
         if isinstance(site_names, str) or len(site_names) == 0:
             raise ValueError(f"site_names must be a non-empty sequence of site names, got {site_names!r}")
         if len(joint_names) != len(site_names):
-            raise ValueError(f"joint_names needs one list per site ({len(site_names)}), got {len(joint_names)}")
+            raise ValueError(
+                f"joint_names needs one list per site ({len(site_names)}), got {len(joint_names)}"
+            )
         if not damping > 0:
             raise ValueError(f"damping must be > 0, got {damping!r}")
         self.model = model
@@ -195,19 +230,28 @@ class DifferentialIK:
             self._lo.append(np.where(limited, model.jnt_range[jids_a, 0], -np.inf))
             self._hi.append(np.where(limited, model.jnt_range[jids_a, 1], np.inf))
         self.n_joints = [len(d) for d in self._dofs]
+        if len(set(self.n_joints)) != 1:
+            raise ValueError(f"all arms must have the same number of joints, got {self.n_joints}")
 
         self.orientation: list[np.ndarray] | None = None
         if orientation is not None:
-            self.orientation = [self._check_quat(q, f"orientation[{i}]") for i, q in enumerate(self._per_arm(orientation, 4, "orientation"))]
+            self.orientation = [
+                self._check_quat(q, f"orientation[{i}]")
+                for i, q in enumerate(self._per_arm(orientation, 4, "orientation"))
+            ]
         self.rest_qpos: list[np.ndarray] | None = None
         if rest_qpos is not None:
             if len(rest_qpos) != self.n_arms:
-                raise ValueError(f"rest_qpos needs one configuration per arm ({self.n_arms}), got {len(rest_qpos)}")
+                raise ValueError(
+                    f"rest_qpos needs one configuration per arm ({self.n_arms}), got {len(rest_qpos)}"
+                )
             self.rest_qpos = []
             for i, q in enumerate(rest_qpos):
                 q = np.asarray(q, dtype=float)
                 if q.shape != (self.n_joints[i],):
-                    raise ValueError(f"rest_qpos[{i}] must have {self.n_joints[i]} values, got shape {q.shape}")
+                    raise ValueError(
+                        f"rest_qpos[{i}] must have {self.n_joints[i]} values, got shape {q.shape}"
+                    )
                 self.rest_qpos.append(q)
         elif self.nullspace_gain != 0.0:
             raise ValueError("nullspace_gain > 0 needs rest_qpos")
@@ -220,6 +264,15 @@ class DifferentialIK:
                 if np.any(step <= 0):
                     raise ValueError(f"max_joint_step must be > 0, got {max_joint_step!r}")
                 self._max_dq.append(step)
+        # contiguous dof blocks (one arm) are read as slices, otherwise by index
+        self._cols: list[slice | np.ndarray] = [
+            slice(int(d[0]), int(d[-1]) + 1) if np.all(np.diff(d) == 1) else d for d in self._dofs
+        ]
+        self._err = np.zeros(6)
+        self._sol = np.zeros(6)
+        self._gram6 = np.zeros((6, 6))
+        self._gram3 = np.zeros((3, 3))
+        self._jac = np.zeros((6, self.n_joints[0]))
         self._jacp = np.zeros((3, model.nv))
         self._jacr = np.zeros((3, model.nv))
         self._eye6 = np.eye(6) * self.damping**2
@@ -232,7 +285,7 @@ class DifferentialIK:
             arr = arr[None]
         if arr.shape != (self.n_arms, width):
             raise ValueError(f"{what} must have shape ({self.n_arms}, {width}), got {arr.shape}")
-        if not np.all(np.isfinite(arr)):
+        if not math.isfinite(float(arr.sum())):
             raise ValueError(f"{what} must be finite, got {values!r}")
         return arr
 
@@ -247,41 +300,53 @@ class DifferentialIK:
         return mat.reshape(3, 3)
 
     def _step(self, data: mujoco.MjData, i: int, target: np.ndarray, rot: np.ndarray | None) -> np.ndarray:
-        sid, dofs, qadr = self._site_ids[i], self._dofs[i], self._qadr[i]
-        err = target - data.site_xpos[sid]
-        if self.max_pos_step is not None:
-            n = np.sqrt(err @ err)
-            if n > self.max_pos_step:
-                err *= self.max_pos_step / n
+        sid, cols, qadr = self._site_ids[i], self._cols[i], self._qadr[i]
         mujoco.mj_jacSite(self.model, data, self._jacp, self._jacr, sid)
+        err, jac = self._err, self._jac
+        pos_err = err[:3]
+        np.subtract(target, data.site_xpos[sid], out=pos_err)
+        if self.max_pos_step is not None:
+            n = math.sqrt(pos_err @ pos_err)
+            if n > self.max_pos_step:
+                pos_err *= self.max_pos_step / n
+        jac[:3] = self._jacp[:, cols]
         if rot is None:
-            jac = self._jacp[:, dofs]
-            reg = self._eye3
+            err, jac, reg, gram, sol = err[:3], jac[:3], self._eye3, self._gram3, self._sol[:3]
         else:
-            cur = data.site_xmat[sid].reshape(3, 3)
-            werr = 0.5 * np.cross(cur.T, rot.T).sum(axis=0)  # small-angle rotation error (world frame)
+            m = rot @ data.site_xmat[sid].reshape(3, 3).T  # R_des R_cur^T = exp(w^) for a world-frame error w
+            werr = err[3:]
+            werr[0] = m[2, 1] - m[1, 2]
+            werr[1] = m[0, 2] - m[2, 0]
+            werr[2] = m[1, 0] - m[0, 1]
+            werr *= 0.5
             if self.max_rot_step is not None:
-                n = np.sqrt(werr @ werr)
+                n = math.sqrt(werr @ werr)
                 if n > self.max_rot_step:
                     werr *= self.max_rot_step / n
-            w = self.rot_weight
-            jac = np.concatenate((self._jacp[:, dofs], w * self._jacr[:, dofs]))
-            err = np.concatenate((err, w * werr))
-            reg = self._eye6
+            werr *= self.rot_weight
+            np.multiply(self._jacr[:, cols], self.rot_weight, out=jac[3:])
+            reg, gram, sol = self._eye6, self._gram6, self._sol
         q = data.qpos[qadr]
-        if self.nullspace_gain != 0.0 and self.rest_qpos is not None:
-            sol = np.linalg.solve(jac @ jac.T + reg, np.column_stack((err, jac)))
-            dq = jac.T @ sol[:, 0]
+        np.matmul(jac, jac.T, out=gram)
+        gram += reg
+        mujoco.mju_cholFactor(gram, 0.0)
+        if self.rest_qpos is not None and self.nullspace_gain != 0.0:
+            # dq = J+ e + (I - J+ J) pull = pull + J+ (e - J pull), J+ = J^T (J J^T + l^2 I)^-1
             pull = self.nullspace_gain * (self.rest_qpos[i] - q)
-            dq += pull - jac.T @ (sol[:, 1:] @ pull)
+            mujoco.mju_cholSolve(sol, gram, err - jac @ pull)
+            dq = pull + jac.T @ sol
         else:
-            dq = jac.T @ np.linalg.solve(jac @ jac.T + reg, err)
+            mujoco.mju_cholSolve(sol, gram, err)
+            dq = jac.T @ sol
         max_dq = self._max_dq[i]
         if max_dq is not None:
-            ratio = np.max(np.abs(dq) / max_dq)
+            ratio = float(np.max(np.abs(dq) / max_dq))
             if ratio > 1.0:
                 dq /= ratio
-        return np.clip(q + dq, self._lo[i], self._hi[i])
+        dq += q
+        np.minimum(dq, self._hi[i], out=dq)
+        np.maximum(dq, self._lo[i], out=dq)
+        return dq
 
     def solve(
         self,
@@ -327,15 +392,18 @@ class DifferentialIK:
         else:
             quats = self._per_arm(target_quat, 4, "target_quat")
             rots = [self._check_quat(q, f"target_quat[{i}]") for i, q in enumerate(quats)]
+        if iterations == 1:
+            out = np.empty((self.n_arms, self.n_joints[0]))
+            for i in range(self.n_arms):
+                out[i] = self._step(data, i, targets[i], None if rots is None else rots[i])
+            return out
         if isinstance(iterations, bool) or not isinstance(iterations, int) or iterations < 1:
             raise ValueError(f"iterations must be a positive int, got {iterations!r}")
-        if iterations == 1:
-            return np.stack([self._step(data, i, targets[i], None if rots is None else rots[i]) for i in range(self.n_arms)])
         if self._scratch is None:
             self._scratch = mujoco.MjData(self.model)
         work = self._scratch
         work.qpos[:] = data.qpos
-        out = np.empty((self.n_arms, max(self.n_joints)))
+        out = np.empty((self.n_arms, self.n_joints[0]))
         for _ in range(iterations):
             mujoco.mj_kinematics(self.model, work)
             mujoco.mj_comPos(self.model, work)
@@ -366,7 +434,8 @@ def make_yumi_ik(
     model: mujoco.MjModel,
     arms: Sequence[str] = ARMS,
     orientation: dict[str, Sequence[float]] | None | str = "constrained",
-    nullspace_gain: float = 0.05,
+    nullspace_gain: float = 0.02,
+    rest_qpos: dict[str, Sequence[float]] | None = None,
     **kwargs: object,
 ) -> DifferentialIK:
     """A :class:`DifferentialIK` for YuMi gripper centres, arms in the given order.
@@ -376,7 +445,9 @@ def make_yumi_ik(
         arms: Which arms, in output order (``"l"``, ``"r"``).
         orientation: ``"constrained"`` (default, :data:`CONSTRAINED_QUAT`), a dict arm -> quaternion, or
             ``None`` for position-only control.
-        nullspace_gain: Pull toward :data:`~tbc.envs.yumi_model.READY_QPOS` in the nullspace.
+        nullspace_gain: Gain of the nullspace pull toward ``rest_qpos``.
+        rest_qpos: Rest posture per arm; default :data:`CONSTRAINED_REST_QPOS` with the constrained
+            orientation, :data:`~tbc.envs.yumi_model.READY_QPOS` otherwise.
         **kwargs: Passed on to :class:`DifferentialIK` (``damping``, ``max_pos_step``, ...).
 
     Returns:
@@ -399,6 +470,9 @@ def make_yumi_ik(
         if orientation != "constrained":
             raise ValueError(f"orientation must be 'constrained', a dict or None, got {orientation!r}")
         orientation = CONSTRAINED_QUAT
+        rest = CONSTRAINED_REST_QPOS if rest_qpos is None else rest_qpos
+    else:
+        rest = READY_QPOS if rest_qpos is None else rest_qpos
     quats = None if orientation is None else [orientation[a] for a in arms]
     return DifferentialIK(
         model,
@@ -406,6 +480,6 @@ def make_yumi_ik(
         [ARM_JOINTS[a] for a in arms],
         orientation=quats,
         nullspace_gain=nullspace_gain,
-        rest_qpos=[READY_QPOS[a] for a in arms],
+        rest_qpos=[rest[a] for a in arms],
         **kwargs,  # type: ignore[arg-type]
     )

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import functools
 
-import mujoco
 import pytorch_kinematics as pk
 import torch
 from torch import nn
@@ -145,8 +144,14 @@ class YumiArmIK(nn.Module):
     ) -> None:
         super().__init__()
         for name, value in (("iterations", iterations), ("restarts", restarts)):
-            if isinstance(value, bool) or not isinstance(value, int) or value < (1 if name == "iterations" else 0):
-                raise ValueError(f"{name} must be an int >= {1 if name == 'iterations' else 0}, got {value!r}")
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int)
+                or value < (1 if name == "iterations" else 0)
+            ):
+                raise ValueError(
+                    f"{name} must be an int >= {1 if name == 'iterations' else 0}, got {value!r}"
+                )
         for name, value in (
             ("damping", damping), ("rot_weight", rot_weight), ("max_step", max_step),
             ("pos_tol", pos_tol), ("rot_tol", rot_tol),
@@ -297,7 +302,9 @@ class YumiArmIK(nn.Module):
             elif tuple(target_rot.shape) == (n, 3, 3):
                 rot = target_rot
             else:
-                raise ValueError(f"target_rot must have shape [{n}, 3, 3] or [{n}, 4], got {tuple(target_rot.shape)}")
+                raise ValueError(
+                    f"target_rot must have shape [{n}, 3, 3] or [{n}, 4], got {tuple(target_rot.shape)}"
+                )
             if not bool(torch.isfinite(rot).all()):
                 raise ValueError("target_rot must be finite")
         self._sync_chain()
@@ -316,6 +323,11 @@ class YumiArmIK(nn.Module):
             )
             better = done_r | (pe_r < pos_err[todo])
             idx = todo[better]
-            q[idx], done[idx], pos_err[idx], angle[idx] = q_r[better], done_r[better], pe_r[better], ang_r[better]
+            q[idx], done[idx], pos_err[idx], angle[idx] = (
+                q_r[better],
+                done_r[better],
+                pe_r[better],
+                ang_r[better],
+            )
         self.last_converged, self.last_pos_err, self.last_rot_err = done, pos_err, angle
         return q

@@ -26,11 +26,16 @@ Dynamics:
       ``kp`` :data:`FINGER_KP`, force limit :data:`FINGER_FORCE_LIMIT` N). Fingers are independent:
       command both fingers of a hand with the same target to keep them mirrored;
     * actuators are named after the joints they drive;
-    * integrator ``implicitfast`` with a 0.002 s timestep (servo damping is integrated implicitly).
+    * integrator ``implicitfast`` with a 0.002 s timestep (servo damping is integrated implicitly),
+      elliptic friction cones with ``impratio`` 10 (harder friction for squeeze grasps).
 
-Collisions: contacts between a body and its parent (adjacent links, gripper base and fingers, robot
-body and shoulders) are excluded; everything else collides (arm-arm, arm-table, arm-robot body,
-gripper-object).
+Geometry and collisions: one capsule per arm link (radius 5 cm at the shoulder down to 2 cm at the
+flange), a gripper "hand" box (8 x 5 x 8 cm) and per finger a 1 x 3 x 5 cm pad that spans 0.087-0.137 m
+along the gripper axis (the gripper centre, 0.13 m, sits near the fingertips; pad gap 0.04 - 2 q). The
+pads are turned by :data:`PAD_TILT` about the finger slide axis (see there) and have stiffer contacts.
+Contacts between a body and its parent (adjacent links, gripper base and fingers, robot body and
+shoulders) are excluded; everything else collides (arm-arm, arm-table, arm-robot body, gripper-object).
+The robot body (base plate, torso, head) is welded to the world, so it never collides with the table.
 
 Example:
     >>> import mujoco
@@ -64,6 +69,7 @@ __all__ = [
     "JOINT_LIMITS",
     "JOINT_MAX_SPEED",
     "FINGER_RANGE",
+    "PAD_TILT",
     "TABLE_TOP_CENTER",
     "TABLE_SIZE",
     "ROBOT_BASE_POS",
@@ -184,13 +190,19 @@ _HAND_HALF = (0.04, 0.025, 0.04)  # gripper hand box (x = finger slide axis), sp
 _CENTER_OFFSET = 0.13  # gripper centre along the gripper axis
 _FINGER_POS = 0.0837  # finger mount along the gripper axis
 _FINGER_Y = 0.0065  # finger mount offset along the gripper y axis
-_PAD_HALF = (0.005, 0.01, 0.025)  # 2 cm wide pads spanning 0.087..0.137 along the gripper axis
+_PAD_HALF = (0.005, 0.015, 0.025)  # 3 cm wide pads spanning 0.087..0.137 along the gripper axis
 _PAD_Z = 0.112 - _FINGER_POS  # pad centre along the gripper axis, in the finger frame
-_PAD_X = 0.02 + _PAD_HALF[0]
+_PAD_X = 0.02 + _PAD_HALF[0]  # inner pad face at 0.02 when open: gap = 0.04 - 2 q
+PAD_TILT: float = math.radians(20.0)
+"""Finger pads are turned by this angle about the gripper x (finger slide) axis: their grasping faces
+(normal along x) are unchanged, their side faces become vertical when the gripper is tilted by
+``PAD_TILT`` about world x with the fingertips inward, the constrained YuMi's orientation
+(:data:`tbc.controllers.diff_ik.CONSTRAINED_QUAT`), so the two grippers squeeze an object flat."""
+
 # stiffer, harder contacts on the pads (priority 1: their parameters win over the object's), so a
 # squeezed object does not sink into them
 _PAD_SOLREF = (0.01, 1.0)
-_PAD_SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)  # inner pad face at 0.02 when open: gap = 0.04 - 2 q
+_PAD_SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
 
 
 def _add_arm(spec: mujoco.MjSpec, base: mujoco._specs.MjsBody, arm: str) -> list[tuple[str, str]]:
@@ -249,7 +261,9 @@ def _add_arm(spec: mujoco.MjSpec, base: mujoco._specs.MjsBody, arm: str) -> list
     # finger 1 at -y slides along -x, its mirror at +y slides along +x
     for fname, sign in zip(FINGER_JOINTS[arm], (1.0, -1.0), strict=True):
         finger = gripper.add_body(
-            name=f"{fname.replace('_joint', '_finger')}", pos=(0.0, -sign * _FINGER_Y, _FINGER_POS), gravcomp=1.0
+            name=f"{fname.replace('_joint', '_finger')}",
+            pos=(0.0, -sign * _FINGER_Y, _FINGER_POS),
+            gravcomp=1.0,
         )
         finger.explicitinertial = True
         finger.mass = _FINGER_MASS
@@ -269,9 +283,11 @@ def _add_arm(spec: mujoco.MjSpec, base: mujoco._specs.MjsBody, arm: str) -> list
             name=f"{finger.name}_pad",
             type=mujoco.mjtGeom.mjGEOM_BOX,
             pos=pad_pos,
+            quat=(math.cos(PAD_TILT / 2), math.sin(PAD_TILT / 2), 0.0, 0.0),
             size=_PAD_HALF,
             rgba=_GRIPPER_RGBA,
-            friction=(1.0, 0.05, 0.001),
+            friction=(1.0, 0.01, 0.0001),
+            condim=4,
             solref=_PAD_SOLREF,
             solimp=_PAD_SOLIMP,
             priority=1,
@@ -320,11 +336,17 @@ def build_yumi_spec() -> mujoco.MjSpec:
     spec.option.timestep = TIMESTEP
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    spec.option.impratio = 10.0  # harder friction: squeezed objects creep less in the grasp
     spec.visual.global_.offwidth = 640
     spec.visual.global_.offheight = 480
 
     world = spec.worldbody
-    world.add_light(name="top_light", pos=(0.0, 0.0, 2.0), dir=(0.0, 0.0, -1.0), type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
+    world.add_light(
+        name="top_light",
+        pos=(0.0, 0.0, 2.0),
+        dir=(0.0, 0.0, -1.0),
+        type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+    )
     world.add_geom(
         name="floor",
         type=mujoco.mjtGeom.mjGEOM_PLANE,
@@ -355,7 +377,11 @@ def build_yumi_spec() -> mujoco.MjSpec:
     # base plate (behind the table edge) and torso; welded to the world, so they never collide with
     # the table; they do collide with the arms.
     body.add_geom(
-        name="yumi_base", type=mujoco.mjtGeom.mjGEOM_BOX, pos=(-0.13, 0.0, 0.05), size=(0.13, 0.2, 0.05), rgba=body_rgba
+        name="yumi_base",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        pos=(-0.13, 0.0, 0.05),
+        size=(0.13, 0.2, 0.05),
+        rgba=body_rgba,
     )
     body.add_geom(
         name="yumi_torso",

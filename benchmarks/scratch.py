@@ -1,0 +1,116 @@
+"""From-scratch DDPG + HER learning curves (the baseline TBC must beat).
+
+Each (env, seed) run trains with ``tbc.training.train_ddpg`` into ``runs/scratch/<env>/seed<k>`` and is
+evaluated every ``--eval-every`` steps on ``--eval-episodes`` fixed seeds (success at the last step).
+``--merge-only`` rebuilds the result file from whatever runs exist (unfinished runs are flagged).
+
+Usage: python benchmarks/scratch.py --env tbc/FetchPush-v0 --seeds 0 1 2 --frames 200000 --jobs 2
+Writes ``benchmarks/results/scratch.json`` (curves ``scratch/<env>/seed<k>``) and ``scratch.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing as mp
+from pathlib import Path
+
+import numpy as np
+
+from _common import RESULTS, write_result
+
+RUNS = Path("runs/scratch")
+
+
+def run_one(args: tuple[str, int, int, dict]) -> str:
+    env_id, seed, frames, overrides = args
+    import tbc
+
+    tbc.limit_threads(1)
+    from tbc.training import DDPGConfig, train_ddpg
+
+    cfg = DDPGConfig.from_dict({"env_id": env_id, "seed": seed, "total_frames": frames, **overrides})
+    out = RUNS / env_id.replace("/", "_") / f"seed{seed}"
+    train_ddpg(cfg, out, progress=False)
+    return str(out)
+
+
+def steps_to(curve: list[list[float]], level: float) -> float | None:
+    for x, y in curve:
+        if y >= level:
+            return x
+    return None
+
+
+def merge(env_ids: list[str]) -> None:
+    curves, metrics, seeds, unfinished = {}, {}, set(), []
+    for env_id in env_ids:
+        per_seed = []
+        for run in sorted((RUNS / env_id.replace("/", "_")).glob("seed*")):
+            f = run / "curve.json"
+            if not f.exists():
+                continue
+            data = json.loads(f.read_text())
+            seed = int(run.name[4:])
+            seeds.add(seed)
+            curves[f"scratch/{env_id}/seed{seed}"] = data["curve"]
+            per_seed.append(data)
+            if not data.get("finished"):
+                unfinished.append(f"{env_id}/seed{seed}")
+            t = data["timings"]
+            if data["frames"]:
+                metrics[f"minutes_per_100k/{env_id}/seed{seed}"] = round(sum(t.values()) / data["frames"] * 1e5 / 60, 2)
+                metrics[f"update_share/{env_id}/seed{seed}"] = round(t["update"] / max(sum(t.values()), 1e-9), 3)
+        for level in (0.5, 0.8, 0.9):
+            hits = [steps_to(d["curve"], level) for d in per_seed]
+            found = [h for h in hits if h is not None]
+            if found and len(found) == len(hits):
+                metrics[f"steps_to_{level}/{env_id}/median"] = float(np.median(found))
+        finals = [d["curve"][-1][1] for d in per_seed if d["curve"]]
+        if finals:
+            metrics[f"final_success/{env_id}/median"] = float(np.median(finals))
+    write_result("scratch", seeds=sorted(seeds), metrics=metrics, curves=curves, extra={"unfinished": unfinished})
+    _plot(curves, RESULTS / "scratch.png")
+
+
+def _plot(curves: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    for label, curve in sorted(curves.items()):
+        if curve:
+            x, y = zip(*curve, strict=True)
+            ax.plot(x, y, label=label.removeprefix("scratch/"))
+    ax.set_xlabel("env steps")
+    ax.set_ylabel("success (100 fixed episodes)")
+    ax.set_ylim(-0.02, 1.02)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--env", nargs="+", default=["tbc/FetchPush-v0"])
+    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
+    parser.add_argument("--frames", type=int, default=200_000)
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--set", nargs="*", default=[], help="config overrides key=json-value")
+    parser.add_argument("--merge-only", action="store_true")
+    args = parser.parse_args()
+    overrides = {k: json.loads(v) for k, v in (s.split("=", 1) for s in args.set)}
+    if not args.merge_only:
+        jobs = [(e, s, args.frames, overrides) for e in args.env for s in args.seeds]
+        with mp.get_context("spawn").Pool(args.jobs) as pool:
+            for out in pool.imap_unordered(run_one, jobs):
+                print("finished", out, flush=True)
+    merge(args.env)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,135 @@
+"""`DDPGConfig`: every knob of a DDPG + HER (+ BC) run, validated up front."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+__all__ = ["DDPGConfig"]
+
+
+@dataclass
+class DDPGConfig:
+    """Configuration of :func:`tbc.training.train_ddpg` (defaults: the 2018 HER baselines, one worker).
+
+    Args:
+        env_id: Registered env id.
+        seed: Seed of networks, exploration and env resets.
+        total_frames: Env steps of training.
+        episodes_per_cycle: Episodes collected between update phases.
+        updates_per_cycle: Gradient updates per cycle.
+        batch_size: Agent transitions per update.
+        buffer_size: Agent replay capacity (transitions).
+        her_ratio: Share of relabelled samples.
+        gamma: Discount.
+        actor_lr: Adam learning rate of the actor.
+        critic_lr: Adam learning rate of the critic.
+        polyak: Target update ``target = polyak * target + (1 - polyak) * online``, once per cycle.
+        hidden: Hidden widths of actor and critic.
+        action_l2: Weight of the action penalty in the actor loss.
+        noise_sigma: Gaussian exploration noise.
+        random_eps: Probability of a uniform random action while collecting.
+        eval_every: Env steps between evaluations.
+        eval_episodes: Fixed evaluation episodes (seeds ``eval_seed ...``).
+        eval_seed: First evaluation seed (disjoint from training seeds).
+        checkpoint_every: Env steps between checkpoints (0: only at the end).
+        demo_batch_size: Demo transitions per update (0: no demos, plain DDPG).
+        bc_coef: Initial weight of the BC loss.
+        bc_final: Final BC weight of an annealed schedule.
+        bc_schedule: ``"constant"``, ``"linear"`` or ``"exponential"``.
+        bc_steps: Updates over which the BC weight anneals.
+        q_filter: Clone demo actions only where the critic prefers them.
+        make_kwargs: Extra keyword arguments for the env.
+
+    Example:
+        >>> from tbc.training import DDPGConfig
+        >>> cfg = DDPGConfig.from_dict({"env_id": "tbc/FetchPush-v0", "total_frames": 1000})
+        >>> cfg.batch_size
+        256
+        >>> DDPGConfig.from_dict({"env_id": "tbc/FetchPush-v0", "batchsize": 3})
+        Traceback (most recent call last):
+        ...
+        ValueError: unknown DDPGConfig fields ['batchsize']; known: ...
+    """
+
+    env_id: str
+    seed: int = 0
+    total_frames: int = 200_000
+    episodes_per_cycle: int = 2
+    updates_per_cycle: int = 40
+    batch_size: int = 256
+    buffer_size: int = 1_000_000
+    her_ratio: float = 0.8
+    gamma: float = 0.98
+    actor_lr: float = 1e-3
+    critic_lr: float = 1e-3
+    polyak: float = 0.95
+    hidden: tuple[int, ...] = (256, 256, 256)
+    action_l2: float = 1.0
+    noise_sigma: float = 0.2
+    random_eps: float = 0.3
+    eval_every: int = 10_000
+    eval_episodes: int = 100
+    eval_seed: int = 1_000_000
+    checkpoint_every: int = 0
+    demo_batch_size: int = 0
+    bc_coef: float = 1.0
+    bc_final: float = 0.0
+    bc_schedule: str = "constant"
+    bc_steps: int = 1
+    q_filter: bool = True
+    make_kwargs: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.hidden = tuple(self.hidden)
+        types = {f.name: f.type for f in fields(self)}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            want = types[f.name]
+            if want == "int" and (isinstance(value, bool) or not isinstance(value, int)):
+                raise TypeError(f"DDPGConfig.{f.name} must be an int, got {value!r}")
+            if want == "float" and (isinstance(value, bool) or not isinstance(value, (int, float))):
+                raise TypeError(f"DDPGConfig.{f.name} must be a number, got {value!r}")
+            if want == "str" and not isinstance(value, str):
+                raise TypeError(f"DDPGConfig.{f.name} must be a str, got {value!r}")
+        positive = ("total_frames", "episodes_per_cycle", "updates_per_cycle", "batch_size", "buffer_size",
+                    "eval_every", "eval_episodes", "bc_steps")
+        for name in positive:
+            if getattr(self, name) < 1:
+                raise ValueError(f"DDPGConfig.{name} must be >= 1, got {getattr(self, name)!r}")
+        for name in ("checkpoint_every", "demo_batch_size"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"DDPGConfig.{name} must be >= 0, got {getattr(self, name)!r}")
+        for name in ("her_ratio", "polyak"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"DDPGConfig.{name} must be in [0, 1], got {getattr(self, name)!r}")
+        if not 0.0 <= self.gamma < 1.0:
+            raise ValueError(f"DDPGConfig.gamma must be in [0, 1), got {self.gamma!r}")
+        if self.batch_size > self.buffer_size:
+            raise ValueError(f"DDPGConfig.batch_size ({self.batch_size}) must not exceed buffer_size ({self.buffer_size})")
+        if self.bc_schedule not in ("constant", "linear", "exponential"):
+            raise ValueError(f"DDPGConfig.bc_schedule must be 'constant', 'linear' or 'exponential', got {self.bc_schedule!r}")
+        import gymnasium as gym
+
+        import tbc.envs  # noqa: F401  (registration)
+
+        if self.env_id not in gym.registry:
+            raise ValueError(f"unknown env id {self.env_id!r}; valid tbc ids: {list(tbc.envs.ENV_IDS)}")
+        if not all(isinstance(h, int) and h > 0 for h in self.hidden):
+            raise ValueError(f"DDPGConfig.hidden must be positive ints, got {self.hidden!r}")
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> DDPGConfig:
+        """Build from a dict; unknown keys raise ``ValueError`` naming them."""
+        known = sorted(f.name for f in fields(cls))
+        unknown = sorted(set(data) - set(known))
+        if unknown:
+            raise ValueError(f"unknown DDPGConfig fields {unknown}; known: {known}")
+        return cls(**data)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly dict."""
+        d = dataclasses.asdict(self)
+        d["hidden"] = list(self.hidden)
+        return d

@@ -1,0 +1,266 @@
+"""`train_ddpg`: DDPG + HER (+ behaviour cloning from a demo buffer) with TorchRL parts.
+
+One cycle = collect ``episodes_per_cycle`` whole episodes with a TorchRL ``Collector`` (exploration
+policy: actor + Gaussian/epsilon-random noise), write them episode by episode into a HER buffer, update
+the normalisers, run ``updates_per_cycle`` updates of :class:`~tbc.objectives.DDPGBCLoss`, then one
+``SoftUpdate`` of the targets. Every ``eval_every`` frames the deterministic actor is evaluated on fixed
+seeds. Checkpoints hold networks, targets, normalisers, optimisers, replay buffers, RNG states and the
+curve, written atomically, so a killed run resumes exactly.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from tbc.training.config import DDPGConfig
+from tbc.training.evaluate import evaluate_policy
+
+__all__ = ["TrainResult", "train_ddpg"]
+
+
+@dataclass
+class TrainResult:
+    """What :func:`train_ddpg` returns.
+
+    Attributes:
+        curve: ``[[env_steps, success], ...]`` of the evaluations.
+        frames: Env steps done (including any counted demo steps).
+        timings: Seconds spent collecting, updating and evaluating.
+        actor: The trained actor (TensorDict module).
+        out_dir: Where logs, checkpoints and plots are.
+    """
+
+    curve: list[list[float]]
+    frames: int
+    timings: dict[str, float]
+    actor: Any = None
+    out_dir: Path | None = None
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def _atomic_save(obj: Any, path: Path) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    os.close(fd)
+    torch.save(obj, tmp)
+    os.replace(tmp, path)
+
+
+def _rng_state() -> dict[str, Any]:
+    return {"torch": torch.get_rng_state(), "numpy": np.random.get_state(), "python": random.getstate()}
+
+
+def _set_rng_state(state: dict[str, Any]) -> None:
+    torch.set_rng_state(state["torch"])
+    np.random.set_state(state["numpy"])
+    random.setstate(state["python"])
+
+
+def _build(cfg: DDPGConfig, env):
+    from torchrl.objectives import SoftUpdate
+
+    from tbc.modules import make_ddpg_actor_critic
+    from tbc.objectives import BCWeightSchedule, DDPGBCLoss
+    from tbc.replay import GoalRewardFn, make_her_buffer, sparse_goal_reward
+
+    obs_dim = env.observation_spec["observation"].shape[-1]
+    goal_dim = env.observation_spec["desired_goal"].shape[-1]
+    act_dim = env.action_spec.shape[-1]
+    ac = make_ddpg_actor_critic(obs_dim, goal_dim, act_dim, hidden=cfg.hidden,
+                                noise_sigma=cfg.noise_sigma, random_eps=cfg.random_eps)
+    threshold = env.reward_fn.threshold
+    reward = GoalRewardFn(lambda a, d: sparse_goal_reward(a, d, threshold))
+    buffer = make_her_buffer(reward, cfg.buffer_size, cfg.batch_size, her_ratio=cfg.her_ratio)
+    schedule = BCWeightSchedule(cfg.bc_coef, cfg.bc_final if cfg.bc_schedule != "constant" else cfg.bc_coef,
+                                kind=cfg.bc_schedule, num_steps=cfg.bc_steps) if cfg.bc_schedule != "exponential" \
+        else BCWeightSchedule(cfg.bc_coef, cfg.bc_final, kind="exponential", num_steps=cfg.bc_steps)
+    loss = DDPGBCLoss(ac.actor, ac.critic, gamma=cfg.gamma, action_l2_coef=cfg.action_l2,
+                      bc_coef=schedule, q_filter=cfg.q_filter)
+    updater = SoftUpdate(loss, eps=cfg.polyak)
+    optim_actor = torch.optim.Adam(loss.actor_network_params.values(True, True), lr=cfg.actor_lr)
+    optim_critic = torch.optim.Adam(loss.value_network_params.values(True, True), lr=cfg.critic_lr)
+    return ac, buffer, loss, updater, optim_actor, optim_critic
+
+
+def train_ddpg(
+    config: DDPGConfig | dict[str, Any],
+    out_dir: str | Path,
+    *,
+    demo_buffer: Any = None,
+    demo_frames: int = 0,
+    progress: bool = True,
+) -> TrainResult:
+    """Train DDPG + HER (+ BC on ``demo_buffer``) and write logs, checkpoints and a curve to ``out_dir``.
+
+    Resumes from ``out_dir/checkpoint.pt`` when it exists (same config required).
+
+    Args:
+        config: A :class:`DDPGConfig` or its dict form.
+        out_dir: Output folder (``metrics.csv`` via TorchRL's CSV logger, ``curve.json``, ``curve.png``,
+            ``checkpoint.pt``, ``config.json``).
+        demo_buffer: A HER replay buffer of demonstrations; with ``config.demo_batch_size > 0`` each update
+            mixes that many demo rows (``is_demo``) into the batch.
+        demo_frames: Env steps spent producing the demos; the curve's x axis starts there.
+        progress: Show a tqdm bar.
+
+    Returns:
+        A :class:`TrainResult`.
+
+    Example:
+        >>> import tempfile
+        >>> from tbc.training import DDPGConfig, train_ddpg
+        >>> cfg = DDPGConfig("tbc/FetchReachless-v0")
+        Traceback (most recent call last):
+        ...
+        ValueError: unknown env id 'tbc/FetchReachless-v0'; ...
+    """
+    from torchrl.collectors import Collector
+    from torchrl.envs.utils import ExplorationType
+    from torchrl.record.loggers.csv import CSVLogger
+
+    from tbc.envs import make_env
+    from tbc.replay import EpisodeWriter, sample_with_demos
+
+    cfg = config if isinstance(config, DDPGConfig) else DDPGConfig.from_dict(config)
+    if cfg.demo_batch_size and demo_buffer is None:
+        raise ValueError("DDPGConfig.demo_batch_size > 0 needs a demo_buffer")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    ckpt_path = out / "checkpoint.pt"
+    cfg_path = out / "config.json"
+    if cfg_path.exists() and json.loads(cfg_path.read_text()) != cfg.to_dict():
+        raise ValueError(f"{out} holds a run with a different config; use another out_dir")
+    cfg_path.write_text(json.dumps(cfg.to_dict(), indent=2))
+
+    torch.manual_seed(cfg.seed)
+    np.random.seed(cfg.seed)
+    random.seed(cfg.seed)
+    env = make_env(cfg.env_id, **cfg.make_kwargs)
+    steps_per_episode = int(env.transform[-1].max_steps)
+    frames_per_cycle = cfg.episodes_per_cycle * steps_per_episode
+    ac, buffer, loss, updater, optim_actor, optim_critic = _build(cfg, env)
+    writer = EpisodeWriter(buffer, traj_key=None)
+
+    def save() -> None:
+        _atomic_save({"config": cfg.to_dict(), "loss": loss.state_dict(), "optim_actor": optim_actor.state_dict(),
+                      "optim_critic": optim_critic.state_dict(), "buffer": buffer.state_dict(), "frames": frames,
+                      "cycle": cycle, "curve": curve, "timings": timings, "next_eval": next_eval,
+                      "rng": _rng_state()}, ckpt_path)
+
+    collector = Collector(lambda: make_env(cfg.env_id, **cfg.make_kwargs), ac.exploration_policy,
+                          frames_per_batch=frames_per_cycle, total_frames=-1, reset_at_each_iter=True,
+                          exploration_type=ExplorationType.RANDOM, auto_register_policy_transforms=False)
+    # seed (or restore) the RNGs only after the collector exists: building it draws random numbers
+    torch.manual_seed(cfg.seed)
+    np.random.seed(cfg.seed)
+    random.seed(cfg.seed)
+    frames, cycle, curve, next_eval = 0, 0, [], 0
+    timings = {"collect": 0.0, "update": 0.0, "evaluate": 0.0}
+    if ckpt_path.exists():
+        try:
+            state = torch.load(ckpt_path, weights_only=False)
+        except Exception as err:  # noqa: BLE001 - name the file
+            raise ValueError(f"{ckpt_path}: unreadable checkpoint ({err})") from err
+        if state.get("config") != cfg.to_dict():
+            raise ValueError(f"{ckpt_path}: checkpoint of a different config")
+        loss.load_state_dict(state["loss"])
+        optim_actor.load_state_dict(state["optim_actor"])
+        optim_critic.load_state_dict(state["optim_critic"])
+        buffer.load_state_dict(state["buffer"])
+        frames, cycle, curve, timings = state["frames"], state["cycle"], state["curve"], state["timings"]
+        next_eval = state["next_eval"]
+        _set_rng_state(state["rng"])
+
+    logger = CSVLogger(exp_name="ddpg", log_dir=str(out))
+    import gymnasium as gym
+
+    eval_env = gym.make(cfg.env_id, **cfg.make_kwargs)
+    bar = tqdm(total=cfg.total_frames, initial=frames, desc=f"DDPG {cfg.env_id}", disable=not progress, unit="step")
+    it = iter(collector)
+    next_ckpt = (frames // cfg.checkpoint_every + 1) * cfg.checkpoint_every if cfg.checkpoint_every else None
+    try:
+        while True:
+            if frames >= next_eval:
+                t0 = time.perf_counter()
+                ev = evaluate_policy(ac.actor, cfg.env_id, episodes=cfg.eval_episodes, seed=cfg.eval_seed, env=eval_env)
+                timings["evaluate"] += time.perf_counter() - t0
+                curve.append([frames + demo_frames, ev["success"]])
+                logger.log_scalar("eval/success", ev["success"], step=frames + demo_frames)
+                logger.log_scalar("eval/min_grip_object_distance", ev["min_grip_object_distance"], step=frames + demo_frames)
+                bar.set_postfix(success=f"{ev['success']:.2f}")
+                (out / "curve.json").write_text(json.dumps({"curve": curve, "timings": timings, "frames": frames,
+                                                            "finished": False}, indent=2))
+                next_eval += cfg.eval_every
+            if frames >= cfg.total_frames:
+                break
+            t0 = time.perf_counter()
+            collector.set_seed(cfg.seed * 1_000_003 + cycle)
+            batch = next(it)
+            writer.extend(batch)
+            ac.update_normalizers(batch)
+            ac.goal_normalizer.update(batch["next", "achieved_goal"].reshape(-1, batch["desired_goal"].shape[-1]))
+            timings["collect"] += time.perf_counter() - t0
+            t0 = time.perf_counter()
+            stats = None
+            for _ in range(cfg.updates_per_cycle):
+                if cfg.demo_batch_size:
+                    sample = sample_with_demos(buffer, demo_buffer, cfg.batch_size, cfg.demo_batch_size)
+                else:
+                    sample = buffer.sample()
+                stats = loss(sample)
+                optim_actor.zero_grad(set_to_none=True)
+                optim_critic.zero_grad(set_to_none=True)
+                (stats["loss_actor"] + stats["loss_value"] + stats["loss_bc"]).backward()
+                optim_actor.step()
+                optim_critic.step()
+                loss.bc_schedule.step()
+            updater.step()
+            timings["update"] += time.perf_counter() - t0
+            frames += batch.numel()
+            cycle += 1
+            bar.update(batch.numel())
+            if cycle % 10 == 0 and stats is not None:
+                for key in ("loss_actor", "loss_value", "loss_bc", "bc_weight"):
+                    logger.log_scalar(f"train/{key}", float(stats[key].detach()), step=frames)
+                logger.log_scalar("train/success_rate_collect", float(batch["next", "is_success"].reshape(batch.shape)[..., -1].mean()), step=frames)
+            if next_ckpt is not None and frames >= next_ckpt:
+                save()
+                next_ckpt += cfg.checkpoint_every
+    finally:
+        bar.close()
+        collector.shutdown()
+    save()
+    (out / "curve.json").write_text(json.dumps({"curve": curve, "timings": timings, "frames": frames,
+                                                "finished": True}, indent=2))
+    _plot_curve(curve, out / "curve.png", title=cfg.env_id)
+    return TrainResult(curve=curve, frames=frames, timings=timings, actor=ac.actor, out_dir=out)
+
+
+def _plot_curve(curve: list[list[float]], path: Path, *, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5, 3.2))
+    if curve:
+        x, y = zip(*curve, strict=True)
+        ax.plot(x, y, marker=".")
+    ax.set_xlabel("env steps")
+    ax.set_ylabel("success")
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,75 @@
+"""DDPG trainer: config validation, a tiny run, exact resume after SIGKILL."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import torch
+
+from tbc.training import DDPGConfig, train_ddpg
+
+TINY = {"env_id": "tbc/FetchPush-v0", "total_frames": 500, "episodes_per_cycle": 1, "updates_per_cycle": 4,
+        "batch_size": 32, "hidden": [32, 32], "eval_every": 200, "eval_episodes": 2, "checkpoint_every": 200}
+
+
+def test_config_validation():
+    with pytest.raises(ValueError, match=r"unknown DDPGConfig fields \['batchsize'\]"):
+        DDPGConfig.from_dict({"env_id": "tbc/FetchPush-v0", "batchsize": 3})
+    with pytest.raises(ValueError, match="batch_size .* must not exceed buffer_size"):
+        DDPGConfig("tbc/FetchPush-v0", batch_size=512, buffer_size=100)
+    with pytest.raises(TypeError, match="total_frames must be an int"):
+        DDPGConfig("tbc/FetchPush-v0", total_frames=1.5)
+    with pytest.raises(ValueError, match="gamma"):
+        DDPGConfig("tbc/FetchPush-v0", gamma=1.0)
+    with pytest.raises(ValueError, match="bc_schedule"):
+        DDPGConfig("tbc/FetchPush-v0", bc_schedule="cosine")
+
+
+def test_tiny_run_writes_outputs(tmp_path):
+    res = train_ddpg(TINY, tmp_path, progress=False)
+    assert res.frames == 500
+    assert [x for x, _ in res.curve] == [0, 200, 400]
+    assert (tmp_path / "curve.png").stat().st_size > 1000
+    saved = json.loads((tmp_path / "curve.json").read_text())
+    assert saved["finished"] and saved["curve"] == res.curve
+    with pytest.raises(ValueError, match="different config"):
+        train_ddpg({**TINY, "seed": 1}, tmp_path, progress=False)
+
+
+def _weights(path):
+    state = torch.load(path / "checkpoint.pt", weights_only=False)
+    return state["loss"], state["curve"]
+
+
+def test_resume_after_sigkill_is_exact(tmp_path):
+    train_ddpg(TINY, tmp_path / "ref", progress=False)
+    killed = tmp_path / "killed"
+    code = f"from tbc.training import train_ddpg; train_ddpg({TINY!r}, {str(killed)!r}, progress=False)"
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 180
+    while time.time() < deadline and not (killed / "checkpoint.pt").exists():
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert (killed / "checkpoint.pt").exists()
+    frames_at_kill = torch.load(killed / "checkpoint.pt", weights_only=False)["frames"]
+    assert frames_at_kill < TINY["total_frames"]
+    train_ddpg(TINY, killed, progress=False)
+    ref, ref_curve = _weights(tmp_path / "ref")
+    got, got_curve = _weights(killed)
+    assert got_curve == ref_curve
+    assert _same(ref, got)
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, torch.Tensor):
+        return torch.equal(a, b)
+    if isinstance(a, dict):
+        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    return a == b
