@@ -22,11 +22,14 @@ def env(request):
 
 
 def test_registry_names():
+    from tbc.envs.registry import ROBOTS
+
     robots = {e.robot for e in tbc.envs.REGISTRY.values()}
     assert "Fetch" in robots
     tasks = {"Push", "PushSphere", "PickAndPlace", "PickAndPlaceSphere", "PickAndPlaceButton", "PickAndPlacePlatform"}
+    assert {f"tbc/Fetch{t}-v0" for t in tasks} <= set(IDS)
     for robot in robots:
-        assert {f"tbc/{robot}{t}-v0" for t in tasks} <= set(IDS)
+        assert {f"tbc/{robot}{t}-v0" for t in ROBOTS[robot][1]} <= set(IDS)
 
 
 def test_gymnasium_check_env(env):

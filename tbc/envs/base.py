@@ -128,6 +128,8 @@ class ManipulationEnv(GoalEnv):
         mujoco.mj_setState(self.model, self.data, self._initial_state, self._state_kind)
         self.task.apply_spec(self.model, self.data, spec)
         mujoco.mj_forward(self.model, self.data)
+        if self.robot.on_reset(self.model, self.data, self.task, self.np_random):
+            mujoco.mj_forward(self.model, self.data)
         self._warnings = self._warning_count()
         obs = self._get_obs()
         self._last_obs = obs

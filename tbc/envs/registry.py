@@ -31,6 +31,7 @@ BASIC_TASKS = ("Push", "PushSphere", "PickAndPlace", "PickAndPlaceSphere")
 # ``max_episode_steps``, ``long_episode_steps``).
 ROBOTS: dict[str, tuple[str, tuple[str, ...]]] = {
     "Fetch": ("tbc.envs.fetch:FetchRobot", ALL_TASKS),
+    "Hand": ("tbc.envs.hand:HandRobot", BASIC_TASKS),
 }
 
 SPHERE_RADIUS = 0.025

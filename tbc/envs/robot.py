@@ -90,6 +90,11 @@ class Robot(ABC):
     def apply_action(self, model: mujoco.MjModel, data: mujoco.MjData, action: np.ndarray) -> None:
         """Write controls (and mocap targets) for one env step from an action in [-1, 1]."""
 
+    def on_reset(self, model: mujoco.MjModel, data: mujoco.MjData, task, rng: np.random.Generator) -> bool:
+        """Hook run at every reset after the task placed its object (e.g. reset controller targets or
+        start with the object already grasped). Returns whether it changed the state."""
+        return False
+
     def after_step(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:  # noqa: B027 - optional hook
         """Hook run after the substeps of an env step."""
 
