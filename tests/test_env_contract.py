@@ -28,8 +28,12 @@ def test_registry_names():
     assert "Fetch" in robots
     tasks = {"Push", "PushSphere", "PickAndPlace", "PickAndPlaceSphere", "PickAndPlaceButton", "PickAndPlacePlatform"}
     assert {f"tbc/Fetch{t}-v0" for t in tasks} <= set(IDS)
+    from tbc.envs.registry import EPISODE_STEPS, _robot_class
+
     for robot in robots:
         assert {f"tbc/{robot}{t}-v0" for t in ROBOTS[robot][1]} <= set(IDS)
+        cls = _robot_class(robot)
+        assert EPISODE_STEPS[robot] == (cls.max_episode_steps, cls.long_episode_steps)
 
 
 def test_gymnasium_check_env(env):

@@ -25,14 +25,17 @@ TASKS: dict[str, tuple[type, str, bool]] = {
 ALL_TASKS = tuple(TASKS)
 BASIC_TASKS = ("Push", "PushSphere", "PickAndPlace", "PickAndPlaceSphere")
 
-# Robot name -> ("module:Class", supported tasks). Classes are imported lazily, so one robot's
-# dependencies never load for another. Object size/mass/friction and episode lengths are class
-# attributes of each robot (``object_half_size``, ``object_mass``, ``object_friction``,
-# ``max_episode_steps``, ``long_episode_steps``).
+# Robot name -> ("module:Class", supported tasks). Classes are imported only when an env is made, so
+# registering the ids imports no robot module and one robot's dependencies never load for another.
+# Object size/mass/friction are class attributes of each robot (``object_half_size``, ``object_mass``,
+# ``object_friction``); episode lengths (default, button/platform) are in EPISODE_STEPS and must match
+# the classes' ``max_episode_steps`` / ``long_episode_steps`` (a test checks).
 ROBOTS: dict[str, tuple[str, tuple[str, ...]]] = {
     "Fetch": ("tbc.envs.fetch:FetchRobot", ALL_TASKS),
     "Hand": ("tbc.envs.hand:HandRobot", BASIC_TASKS),
 }
+EPISODE_STEPS: dict[str, tuple[int, int]] = {"Fetch": (50, 80), "Hand": (100, 200), "YumiConstrained": (50, 80),
+                                             "Yumi": (50, 80)}
 
 SPHERE_RADIUS = 0.025
 SPHERE_ROLLING_FRICTION = 0.003
@@ -85,10 +88,10 @@ def make_manipulation_env(robot: str, task: str, robot_kwargs: dict[str, Any] | 
 def _entries() -> dict[str, EnvEntry]:
     out = {}
     for robot, (_, tasks) in ROBOTS.items():
-        cls = _robot_class(robot)
+        short, long = EPISODE_STEPS[robot]
         for task in tasks:
             env_id = f"tbc/{robot}{task}-v0"
-            steps = cls.long_episode_steps if TASKS[task][2] else cls.max_episode_steps
+            steps = long if TASKS[task][2] else short
             out[env_id] = EnvEntry(env_id, robot, task, steps)
     return out
 

@@ -1,0 +1,108 @@
+"""Tracking controllers: follow cross-decoded student target states with the student's own actions."""
+
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+
+__all__ = ["FetchTracker", "YumiConstrainedTracker", "tracker_parts"]
+
+# Slices of each student's observation that its tracker follows (observation layouts of tbc.envs).
+_PARTS = {
+    "Fetch": {"target_grip": (0, 3), "target_fingers": (9, 11)},
+    "YumiConstrained": {"target_grasp_centre": (0, 3), "target_left": (6, 9), "target_right": (9, 12)},
+}
+
+
+def tracker_parts(robot: str) -> dict[str, tuple[int, int]]:
+    """The ``parts`` argument of :class:`~tbc.transforms.CrossDecode` that a robot's tracker reads.
+
+    Example:
+        >>> from tbc.controllers.tracking import tracker_parts
+        >>> tracker_parts("YumiConstrained")["target_grasp_centre"]
+        (0, 3)
+    """
+    if robot not in _PARTS:
+        raise ValueError(f"no tracking controller for robot {robot!r}; available: {sorted(_PARTS)}")
+    return dict(_PARTS[robot])
+
+
+class _Tracker(TensorDictModuleBase):
+    def __init__(self, gain: float) -> None:
+        super().__init__()
+        if not gain > 0:
+            raise ValueError(f"gain must be > 0, got {gain!r}")
+        self.gain = float(gain)
+
+
+class YumiConstrainedTracker(_Tracker):
+    """Cartesian P-controller of the constrained YuMi (the thesis' tracking controller).
+
+    Grasp-centre command ``gain x (target - current)`` in action units (an action of 1 moves the grasp
+    centre ``pos_scale`` m), gap command = the decoded distance between the two gripper centres, mapped
+    from ``gap_range`` to [-1, 1].
+
+    Args:
+        gain: Proportional gain on the grasp-centre error (metres -> action units x ``pos_scale``).
+        pos_scale: Metres per unit of position action of the env.
+        gap_range: Gap (m) at action -1 and +1.
+
+    Example:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from tbc.controllers.tracking import YumiConstrainedTracker
+        >>> tr = YumiConstrainedTracker()
+        >>> td = TensorDict({"observation": torch.zeros(1, 33), "target_grasp_centre": torch.tensor([[0.01, 0, 0]]),
+        ...                  "target_left": torch.tensor([[0.0, 0.0625, 0]]), "target_right": torch.tensor([[0.0, -0.0625, 0]])}, [1])
+        >>> [round(float(a), 3) for a in tr(td)["action"][0]]
+        [0.0, 0.2, 0.0, 0.0]
+    """
+
+    in_keys = ["observation", "target_grasp_centre", "target_left", "target_right"]
+    out_keys = ["action"]
+
+    def __init__(self, gain: float = 1.0, pos_scale: float = 0.05, gap_range: tuple[float, float] = (0.05, 0.20)) -> None:
+        super().__init__(gain)
+        self.pos_scale = float(pos_scale)
+        self.gap_lo, self.gap_hi = map(float, gap_range)
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        current = td.get("observation")[..., 0:3]
+        move = self.gain * (td.get("target_grasp_centre") - current) / self.pos_scale
+        gap = (td.get("target_left") - td.get("target_right")).norm(dim=-1, keepdim=True)
+        a0 = 2.0 * (gap - self.gap_lo) / (self.gap_hi - self.gap_lo) - 1.0
+        td.set("action", torch.cat([a0, move], dim=-1).clamp(-1.0, 1.0))
+        return td
+
+
+class FetchTracker(_Tracker):
+    """Cartesian P-controller of Fetch: gripper towards the decoded gripper position, fingers to the decoded opening.
+
+    Args:
+        gain: Proportional gain on the gripper error (metres -> action units x ``pos_scale``).
+        pos_scale: Metres per unit of position action.
+
+    Example:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from tbc.controllers.tracking import FetchTracker
+        >>> td = TensorDict({"observation": torch.zeros(1, 25), "target_grip": torch.tensor([[0.0, 0.02, 0.0]]),
+        ...                  "target_fingers": torch.full((1, 2), 0.05)}, [1])
+        >>> [round(float(a), 3) for a in FetchTracker()(td)["action"][0]]
+        [0.0, 0.4, 0.0, 1.0]
+    """
+
+    in_keys = ["observation", "target_grip", "target_fingers"]
+    out_keys = ["action"]
+
+    def __init__(self, gain: float = 1.0, pos_scale: float = 0.05) -> None:
+        super().__init__(gain)
+        self.pos_scale = float(pos_scale)
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        obs = td.get("observation")
+        move = self.gain * (td.get("target_grip") - obs[..., 0:3]) / self.pos_scale
+        fingers = 20.0 * (td.get("target_fingers") - obs[..., 9:11]).mean(dim=-1, keepdim=True)
+        td.set("action", torch.cat([move, fingers], dim=-1).clamp(-1.0, 1.0))
+        return td

@@ -1,0 +1,53 @@
+"""Fit the shared feature space from a twin dataset (teacher = robot a, student = robot b)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from tbc.data import TwinDataset
+from tbc.models.shared_space import SharedSpaceConfig, SharedSpaceResult, train_shared_space
+
+__all__ = ["fit_shared_space"]
+
+
+def fit_shared_space(dataset: TwinDataset | str | Path, config: SharedSpaceConfig | None = None, *,
+                     out_path: str | Path | None = None, select_fn: Any = None,
+                     progress: bool = True) -> SharedSpaceResult:
+    """Train the paired autoencoders on a twin dataset's ``observation ⊕ desired_goal`` features.
+
+    The model's layout records both robots and feature sizes, so loading it later checks them.
+
+    Args:
+        dataset: A :class:`~tbc.data.TwinDataset` or its folder.
+        config: Shared-space training settings.
+        out_path: Where to save the best model (atomic write); also writes ``<out_path>.history.json``.
+        select_fn: ``model -> score`` used to pick the best cycle (e.g. zero-shot success).
+        progress: Show progress bars.
+
+    Example:
+        >>> import tempfile
+        >>> from tbc.data import TwinConfig, generate_twins
+        >>> from tbc.models import SharedSpaceConfig
+        >>> from tbc.pipeline import fit_shared_space
+        >>> ds = generate_twins(TwinConfig("tbc/FetchPickAndPlace-v0", "tbc/FetchPickAndPlaceSphere-v0",
+        ...                                n_episodes=5, chunk_size=5), tempfile.mkdtemp(), progress=False)
+        >>> res = fit_shared_space(ds, SharedSpaceConfig(cycles=1, epochs_per_cycle=1), progress=False)
+        >>> res.model.layout["robot_a"], res.model.n_a
+        ('Fetch', 28)
+    """
+    ds = dataset if isinstance(dataset, TwinDataset) else TwinDataset.load(dataset)
+    eps_a, eps_b = ds.features("teacher"), ds.features("student")
+    robots = ds.meta["robots"]
+    layout = {
+        "robot_a": robots["teacher"]["robot"],
+        "features_a": [["observation", robots["teacher"]["observation_dim"]], ["desired_goal", 3]],
+        "robot_b": robots["student"]["robot"],
+        "features_b": [["observation", robots["student"]["observation_dim"]], ["desired_goal", 3]],
+    }
+    history = None if out_path is None else Path(str(out_path) + ".history.json")
+    res = train_shared_space(eps_a, eps_b, config, layout=layout, select_fn=select_fn, history_path=history,
+                             progress=progress)
+    if out_path is not None:
+        res.model.save(out_path)
+    return res

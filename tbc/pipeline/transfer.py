@@ -1,0 +1,139 @@
+"""Translated teacher episodes: teacher acts, CrossDecode translates, the student's tracker follows.
+
+Used for zero-shot transfer (how often the tracked student succeeds) and for TBC demonstrations (the
+successful tracked student episodes, with the student env steps they cost).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+from tensordict import TensorDict
+
+__all__ = ["TranslatedEpisode", "Translator", "build_translator"]
+
+
+@dataclass
+class TranslatedEpisode:
+    """One student episode driven by a translated teacher.
+
+    Attributes:
+        success: Student success at the last step.
+        steps: Student env steps.
+        transitions: TorchRL-style transitions ``[T]`` (``observation``, ``desired_goal``,
+            ``achieved_goal``, ``action``, ``next/...``) ready for a HER buffer.
+        min_grip_object_distance: Closest approach of the student's grasp point to the object.
+    """
+
+    success: bool
+    steps: int
+    transitions: TensorDict
+    min_grip_object_distance: float
+
+
+class Translator:
+    """Run a teacher on a task and have the student track the cross-decoded states, step for step.
+
+    Args:
+        teacher_env: Teacher gymnasium env (tbc id).
+        teacher: Its scripted teacher (:func:`tbc.teachers.make_teacher`).
+        student_env: Student gymnasium env.
+        cross_decode: A :class:`~tbc.transforms.CrossDecode` (teacher -> student) with the tracker's parts.
+        tracker: A tracking controller (:mod:`tbc.controllers.tracking`).
+
+    Example:
+        See :func:`build_translator`.
+    """
+
+    def __init__(self, teacher_env: Any, teacher: Any, student_env: Any, cross_decode: Any, tracker: Any) -> None:
+        self.teacher_env, self.teacher = teacher_env, teacher
+        self.student_env, self.cross_decode, self.tracker = student_env, cross_decode, tracker
+
+    @torch.no_grad()
+    def run(self, seed: int, spec: Any = None) -> TranslatedEpisode:
+        """One translated episode; the task spec is sampled from the student's distribution by ``seed``."""
+        s_env, t_env = self.student_env, self.teacher_env
+        if spec is None:
+            u = s_env.unwrapped
+            spec = u.task.sample_spec(np.random.default_rng(seed), u.robot)
+        t_obs, _ = t_env.reset(seed=seed, options={"task": spec})
+        s_obs, _ = s_env.reset(seed=seed, options={"task": spec})
+        rows, first, t_done, s_done, closest = [], True, False, False, np.inf
+        robot = s_env.unwrapped.robot
+        info = {"is_success": 0.0}
+        while not s_done:
+            # the teacher moves first; the student tracks the translation of the state it reached
+            if not t_done:
+                t_obs, _, t_term, t_trunc, _ = t_env.step(self.teacher.act(t_obs, first=first))
+                t_done = t_term or t_trunc
+            td_t = TensorDict({k: torch.as_tensor(v).unsqueeze(0) for k, v in t_obs.items()}, [1])
+            self.cross_decode(td_t)
+            td_s = TensorDict({k: torch.as_tensor(v).unsqueeze(0) for k, v in s_obs.items()}, [1])
+            for key in self.cross_decode.parts:
+                td_s.set(key, td_t.get(key))
+            action = self.tracker(td_s)["action"][0].numpy().astype(np.float32)
+            next_obs, reward, s_term, s_trunc, info = s_env.step(action)
+            closest = min(closest, float(np.linalg.norm(robot.grip_pos(s_env.unwrapped.data) - next_obs["achieved_goal"])))
+            s_done = s_term or s_trunc
+            rows.append((s_obs, action, reward, next_obs, bool(s_term), bool(s_done)))
+            s_obs, first = next_obs, False
+        return TranslatedEpisode(bool(info["is_success"]), len(rows), _to_transitions(rows), closest)
+
+    def zero_shot(self, seeds: range | list[int]) -> dict[str, float]:
+        """Success rate and mean closest approach of translated episodes over ``seeds``."""
+        eps = [self.run(s) for s in seeds]
+        return {"success": float(np.mean([e.success for e in eps])),
+                "min_grip_object_distance": float(np.mean([e.min_grip_object_distance for e in eps]))}
+
+
+def _to_transitions(rows: list) -> TensorDict:
+    def stack(key, which):
+        return torch.as_tensor(np.stack([r[which][key] for r in rows]))
+
+    n = len(rows)
+    return TensorDict({
+        "observation": stack("observation", 0), "desired_goal": stack("desired_goal", 0),
+        "achieved_goal": stack("achieved_goal", 0),
+        "action": torch.as_tensor(np.stack([r[1] for r in rows])),
+        "next": {
+            "observation": stack("observation", 3), "desired_goal": stack("desired_goal", 3),
+            "achieved_goal": stack("achieved_goal", 3),
+            "reward": torch.as_tensor([[r[2]] for r in rows], dtype=torch.float32),
+            "terminated": torch.as_tensor([[r[4]] for r in rows]),
+            "done": torch.as_tensor([[r[5]] for r in rows]),
+            "truncated": torch.as_tensor([[r[5] and not r[4]] for r in rows]),
+        },
+    }, [n])
+
+
+def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: float = 1.0) -> Translator:
+    """A :class:`Translator` for two env ids and a trained paired autoencoder (teacher = robot a).
+
+    Example:
+        >>> import torch
+        >>> from tbc.models import PairedAutoencoder
+        >>> from tbc.pipeline import build_translator
+        >>> ae = PairedAutoencoder(28, 28)
+        >>> _ = ae.fit_scalers(torch.randn(50, 28), torch.randn(50, 28))
+        >>> tr = build_translator("tbc/FetchPickAndPlace-v0", "tbc/FetchPickAndPlaceSphere-v0", ae)
+        >>> ep = tr.run(seed=0)
+        >>> ep.steps, ep.transitions["action"].shape
+        (50, torch.Size([50, 4]))
+    """
+    import gymnasium as gym
+
+    import tbc.envs  # noqa: F401
+    from tbc.controllers.tracking import FetchTracker, YumiConstrainedTracker, tracker_parts
+    from tbc.teachers import make_teacher
+    from tbc.transforms import CrossDecode
+
+    teacher_env, student_env = gym.make(teacher_id), gym.make(student_id)
+    robot = student_env.unwrapped.robot.name
+    trackers = {"Fetch": FetchTracker, "YumiConstrained": YumiConstrainedTracker}
+    if robot not in trackers:
+        raise ValueError(f"no tracking controller for student robot {robot!r}; available: {sorted(trackers)}")
+    decode = CrossDecode(model, parts=tracker_parts(robot))
+    return Translator(teacher_env, make_teacher(teacher_env), student_env, decode, trackers[robot](gain=gain))
