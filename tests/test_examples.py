@@ -38,3 +38,19 @@ def test_collect_twins_help(capsys):
         _load("collect_twins").main(["--help"])
     assert exc.value.code == 0
     assert "--teacher" in capsys.readouterr().out
+
+
+def test_train_from_scratch_smoke(tmp_path):
+    res = _load("train_from_scratch").main(
+        ["--frames", "200", "--out", str(tmp_path / "s"), "--eval-every", "100", "--eval-episodes", "2",
+         "--set", "batch_size=16", "updates_per_cycle=2", "hidden=[16]", "episodes_per_cycle=1"])
+    assert res.frames == 200 and len(res.curve) == 3
+    assert (tmp_path / "s" / "curve.png").exists()
+
+
+def test_train_from_scratch_bad_config(capsys):
+    import pytest
+
+    with pytest.raises(SystemExit):
+        _load("train_from_scratch").main(["--set", "batchsize=3"])
+    assert "unknown DDPGConfig fields" in capsys.readouterr().err

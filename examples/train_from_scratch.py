@@ -1,0 +1,52 @@
+"""Train DDPG + HER from scratch on a tbc env (the baseline TBC has to beat).
+
+Usage: python examples/train_from_scratch.py --env tbc/FetchPush-v0 --frames 200000 --out runs/scratch_push
+       [--seed 0] [--set batch_size=512 updates_per_cycle=80]
+
+Writes TorchRL CSV logs, ``curve.json``/``curve.png`` and ``checkpoint.pt`` to ``--out``; re-running the
+same command resumes from the checkpoint.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import tbc
+
+
+def main(argv: list[str] | None = None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--env", default="tbc/FetchPush-v0")
+    parser.add_argument("--frames", type=int, default=200_000)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, default=Path("runs/scratch"))
+    parser.add_argument("--eval-every", type=int, default=10_000)
+    parser.add_argument("--eval-episodes", type=int, default=100)
+    parser.add_argument("--checkpoint-every", type=int, default=20_000)
+    parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
+                        help="other DDPGConfig fields, values as JSON (e.g. batch_size=512)")
+    args = parser.parse_args(argv)
+    tbc.limit_threads(1)
+    from tbc.training import DDPGConfig, train_ddpg
+
+    overrides = {}
+    for item in args.set:
+        key, sep, value = item.partition("=")
+        if not sep:
+            parser.error(f"--set expects KEY=VALUE, got {item!r}")
+        overrides[key] = json.loads(value)
+    try:
+        cfg = DDPGConfig.from_dict({"env_id": args.env, "seed": args.seed, "total_frames": args.frames,
+                                    "eval_every": args.eval_every, "eval_episodes": args.eval_episodes,
+                                    "checkpoint_every": args.checkpoint_every, **overrides})
+    except (TypeError, ValueError) as err:
+        parser.error(str(err))
+    result = train_ddpg(cfg, args.out)
+    print(f"final success {result.curve[-1][1]:.2f} after {result.frames} steps; curve in {args.out / 'curve.png'}")
+    return result
+
+
+if __name__ == "__main__":
+    main()
