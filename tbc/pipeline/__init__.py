@@ -1,6 +1,10 @@
 """Pipeline stages of TBC: shared-space fitting from twins, translated episodes (zero-shot, demos)."""
 
+from tbc.pipeline.demos import DemoSet, generate_demos, make_demo_buffer
 from tbc.pipeline.shared_space import fit_shared_space
 from tbc.pipeline.transfer import TranslatedEpisode, Translator, build_translator
 
-__all__ = ["TranslatedEpisode", "Translator", "build_translator", "fit_shared_space"]
+__all__ = [
+    "DemoSet", "TranslatedEpisode", "Translator", "build_translator", "fit_shared_space", "generate_demos",
+    "make_demo_buffer",
+]

@@ -26,7 +26,14 @@ from tqdm import tqdm
 from tbc.training.config import DDPGConfig
 from tbc.training.evaluate import evaluate_policy
 
-__all__ = ["TrainResult", "train_ddpg"]
+__all__ = ["TRANSITION_KEYS", "TrainResult", "train_ddpg"]
+
+# What the agent and demo buffers store: what the loss and HER relabelling read, nothing more.
+TRANSITION_KEYS = (
+    "observation", "desired_goal", "achieved_goal", "action",
+    ("next", "observation"), ("next", "desired_goal"), ("next", "achieved_goal"), ("next", "reward"),
+    ("next", "done"), ("next", "terminated"), ("next", "truncated"),
+)
 
 
 @dataclass
@@ -206,7 +213,7 @@ def train_ddpg(
             t0 = time.perf_counter()
             collector.set_seed(cfg.seed * 1_000_003 + cycle)
             batch = next(it)
-            writer.extend(batch)
+            writer.extend(batch.select(*TRANSITION_KEYS))
             ac.update_normalizers(batch)
             ac.goal_normalizer.update(batch["next", "achieved_goal"].reshape(-1, batch["desired_goal"].shape[-1]))
             timings["collect"] += time.perf_counter() - t0
