@@ -42,8 +42,12 @@ docs: setup
 	rm -rf docs/_build docs/api/generated
 	$(VENV)/bin/sphinx-build -W --keep-going -q -b html docs docs/_build/html
 
+# Step-rate and teacher benchmarks (minutes). Learning curves are longer: see BENCHMARKS.md for
+# benchmarks/scratch.py and its command lines.
 bench: setup
 	$(PY) benchmarks/env_speed.py
+	$(PY) benchmarks/hand_speed.py
+	$(PY) benchmarks/teachers.py
 
 lint: setup
 	$(VENV)/bin/ruff check tbc tests examples benchmarks

@@ -39,3 +39,64 @@ def write_result(name: str, *, seeds: list[int], metrics: dict[str, float], curv
         json.dump(doc, f, indent=2)
     os.replace(tmp, path)
     return path
+
+
+def step_rate(env, steps: int, rng) -> float:
+    """Random-action env steps per second (resets inside the timed loop, as training sees them)."""
+    import time
+
+    env.reset(seed=int(rng.integers(1 << 30)))
+    actions = rng.uniform(-1, 1, size=(steps, *env.action_space.shape)).astype("float32")
+    t0 = time.perf_counter()
+    for a in actions:
+        _, _, term, trunc, _ = env.step(a)
+        if term or trunc:
+            env.reset()
+    return steps / (time.perf_counter() - t0)
+
+
+def speed_benchmark(name: str, reference: str, default_ids: list[str], *, bar: float, doc: str) -> None:
+    """CLI of the step-rate benchmarks: tbc envs vs a gymnasium-robotics reference, alternating rounds.
+
+    Writes ``results/<name>.json`` with ``steps_per_s/<id>`` and ``ratio_vs_reference/<id>`` (median over
+    rounds of the rate ratio within a round).
+    """
+    import argparse
+    import statistics
+
+    import gymnasium as gym
+    import gymnasium_robotics
+    import numpy as np
+
+    import tbc
+
+    parser = argparse.ArgumentParser(description=doc.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=2000)
+    parser.add_argument("--rounds", type=int, default=5)
+    parser.add_argument("--ids", nargs="*", default=default_ids)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    tbc.limit_threads(1)
+    gym.register_envs(gymnasium_robotics)
+    rng = np.random.default_rng(args.seed)
+    ref = gym.make(reference)
+    envs = {i: gym.make(i) for i in args.ids}
+    rates: dict[str, list[float]] = {i: [] for i in envs}
+    ratios: dict[str, list[float]] = {i: [] for i in envs}
+    ref_rates = []
+    for _ in range(args.rounds):
+        for env_id, env in envs.items():
+            r_ref = step_rate(ref, args.steps, rng)
+            r = step_rate(env, args.steps, rng)
+            ref_rates.append(r_ref)
+            rates[env_id].append(r)
+            ratios[env_id].append(r / r_ref)
+    metrics = {f"steps_per_s/{reference}": statistics.median(ref_rates)}
+    for env_id in envs:
+        metrics[f"steps_per_s/{env_id}"] = statistics.median(rates[env_id])
+        metrics[f"ratio_vs_reference/{env_id}"] = statistics.median(ratios[env_id])
+    path = write_result(name, seeds=[args.seed], metrics={k: round(v, 3) for k, v in metrics.items()},
+                        extra={"reference": reference, "steps_per_round": args.steps, "rounds": args.rounds, "bar": bar})
+    for k, v in metrics.items():
+        print(f"{k:55s} {v:9.2f}")
+    print(f"wrote {path}")
