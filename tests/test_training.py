@@ -12,6 +12,7 @@ import time
 import pytest
 import torch
 
+import tbc.envs  # noqa: F401  (registers the ids)
 from tbc.training import DDPGConfig, train_ddpg
 
 TINY = {"env_id": "tbc/FetchPush-v0", "total_frames": 500, "episodes_per_cycle": 1, "updates_per_cycle": 4,
@@ -73,3 +74,36 @@ def _same(a, b) -> bool:
     if isinstance(a, dict):
         return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
     return a == b
+
+
+def test_tbc_levers_demos_pretrain_guide(tmp_path):
+    import gymnasium as gym
+
+    from tbc.models import PairedAutoencoder
+    from tbc.pipeline import DemoSet, build_translator, make_demo_buffer
+    from tbc.pipeline.transfer import _to_transitions
+    from tbc.teachers import make_teacher
+
+    env = gym.make("tbc/FetchPush-v0")
+    teacher = make_teacher(env)
+    obs, _ = env.reset(seed=0)
+    rows, done, first = [], False, True
+    while not done:  # one scripted episode on the student env stands in for a translated demo
+        action = teacher.act(obs, first=first).astype("float32")
+        nxt, r, term, trunc, _ = env.step(action)
+        done, first = term or trunc, False
+        rows.append((obs, action, r, nxt, term, done))
+        obs = nxt
+    demos = DemoSet(_to_transitions(rows), 1, 1, len(rows))
+    ae = PairedAutoencoder(28, 28)
+    ae.fit_scalers(torch.randn(32, 28), torch.randn(32, 28))
+    guide = build_translator("tbc/FetchPush-v0", "tbc/FetchPush-v0", ae).run
+    cfg = {**TINY, "total_frames": 200, "checkpoint_every": 0, "demo_batch_size": 8, "pretrain_updates": 3,
+           "guide_cycles": 1, "bc_schedule": "linear", "bc_final": 0.0, "bc_steps": 8}
+    res = train_ddpg(cfg, tmp_path, demo_buffer=make_demo_buffer(demos, batch_size=8), demo_frames=demos.student_steps,
+                     guide=guide, progress=False)
+    assert res.frames == 200  # the guided episode's 50 steps count against the budget
+    assert res.timings["collect"] > 0
+    assert res.curve[0][0] == demos.student_steps  # the x axis starts after the demo budget
+    with pytest.raises(ValueError, match="needs a guide"):
+        train_ddpg({**cfg, "demo_batch_size": 0, "pretrain_updates": 0}, tmp_path / "x", progress=False)

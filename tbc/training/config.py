@@ -40,6 +40,9 @@ class DDPGConfig:
         bc_schedule: ``"constant"``, ``"linear"`` or ``"exponential"``.
         bc_steps: Updates over which the BC weight anneals.
         q_filter: Clone demo actions only where the critic prefers them.
+        pretrain_updates: Updates on demo batches alone (critic and BC) before any interaction.
+        guide_cycles: For this many first cycles, one extra episode per cycle is driven by the translated
+            teacher (``guide`` argument of :func:`~tbc.training.train_ddpg`); its steps count as frames.
         make_kwargs: Extra keyword arguments for the env.
 
     Example:
@@ -79,6 +82,8 @@ class DDPGConfig:
     bc_schedule: str = "constant"
     bc_steps: int = 1
     q_filter: bool = True
+    pretrain_updates: int = 0
+    guide_cycles: int = 0
     make_kwargs: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -98,7 +103,7 @@ class DDPGConfig:
         for name in positive:
             if getattr(self, name) < 1:
                 raise ValueError(f"DDPGConfig.{name} must be >= 1, got {getattr(self, name)!r}")
-        for name in ("checkpoint_every", "demo_batch_size"):
+        for name in ("checkpoint_every", "demo_batch_size", "pretrain_updates", "guide_cycles"):
             if getattr(self, name) < 0:
                 raise ValueError(f"DDPGConfig.{name} must be >= 0, got {getattr(self, name)!r}")
         for name in ("her_ratio", "polyak"):

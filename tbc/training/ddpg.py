@@ -105,6 +105,7 @@ def train_ddpg(
     *,
     demo_buffer: Any = None,
     demo_frames: int = 0,
+    guide: Any = None,
     progress: bool = True,
 ) -> TrainResult:
     """Train DDPG + HER (+ BC on ``demo_buffer``) and write logs, checkpoints and a curve to ``out_dir``.
@@ -118,6 +119,8 @@ def train_ddpg(
         demo_buffer: A HER replay buffer of demonstrations; with ``config.demo_batch_size > 0`` each update
             mixes that many demo rows (``is_demo``) into the batch.
         demo_frames: Env steps spent producing the demos; the curve's x axis starts there.
+        guide: ``seed -> episode`` with ``.transitions`` and ``.steps`` (e.g. ``Translator.run``): with
+            ``config.guide_cycles > 0`` it adds one guided episode per early cycle to the agent buffer.
         progress: Show a tqdm bar.
 
     Returns:
@@ -139,8 +142,10 @@ def train_ddpg(
     from tbc.replay import EpisodeWriter, sample_with_demos
 
     cfg = config if isinstance(config, DDPGConfig) else DDPGConfig.from_dict(config)
-    if cfg.demo_batch_size and demo_buffer is None:
-        raise ValueError("DDPGConfig.demo_batch_size > 0 needs a demo_buffer")
+    if (cfg.demo_batch_size or cfg.pretrain_updates) and demo_buffer is None:
+        raise ValueError("DDPGConfig.demo_batch_size > 0 or pretrain_updates > 0 needs a demo_buffer")
+    if cfg.guide_cycles and guide is None:
+        raise ValueError("DDPGConfig.guide_cycles > 0 needs a guide")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     ckpt_path = out / "checkpoint.pt"
@@ -188,6 +193,14 @@ def train_ddpg(
         next_eval = state["next_eval"]
         _set_rng_state(state["rng"])
 
+    if frames == 0 and cycle == 0 and cfg.pretrain_updates:
+        ac.update_normalizers(demo_buffer[:])  # statistics of the demonstrated states
+        for _ in range(cfg.pretrain_updates):
+            sample = demo_buffer.sample()
+            sample.set("is_demo", torch.ones(sample.shape, dtype=torch.bool))
+            _update(loss, optim_actor, optim_critic, sample)
+        updater.step()
+
     logger = CSVLogger(exp_name="ddpg", log_dir=str(out))
     import gymnasium as gym
 
@@ -214,6 +227,11 @@ def train_ddpg(
             collector.set_seed(cfg.seed * 1_000_003 + cycle)
             batch = next(it)
             writer.extend(batch.select(*TRANSITION_KEYS))
+            guided = 0
+            if cycle < cfg.guide_cycles:
+                episode = guide(cfg.seed * 1_000_003 + 500_000 + cycle)
+                buffer.extend(episode.transitions.select(*TRANSITION_KEYS, strict=False))
+                guided = episode.steps
             ac.update_normalizers(batch)
             ac.goal_normalizer.update(batch["next", "achieved_goal"].reshape(-1, batch["desired_goal"].shape[-1]))
             timings["collect"] += time.perf_counter() - t0
@@ -224,18 +242,12 @@ def train_ddpg(
                     sample = sample_with_demos(buffer, demo_buffer, cfg.batch_size, cfg.demo_batch_size)
                 else:
                     sample = buffer.sample()
-                stats = loss(sample)
-                optim_actor.zero_grad(set_to_none=True)
-                optim_critic.zero_grad(set_to_none=True)
-                (stats["loss_actor"] + stats["loss_value"] + stats["loss_bc"]).backward()
-                optim_actor.step()
-                optim_critic.step()
-                loss.bc_schedule.step()
+                stats = _update(loss, optim_actor, optim_critic, sample)
             updater.step()
             timings["update"] += time.perf_counter() - t0
-            frames += batch.numel()
+            frames += batch.numel() + guided
             cycle += 1
-            bar.update(batch.numel())
+            bar.update(batch.numel() + guided)
             if cycle % 10 == 0 and stats is not None:
                 for key in ("loss_actor", "loss_value", "loss_bc", "bc_weight"):
                     logger.log_scalar(f"train/{key}", float(stats[key].detach()), step=frames)
@@ -251,6 +263,18 @@ def train_ddpg(
                                                 "finished": True}, indent=2))
     _plot_curve(curve, out / "curve.png", title=cfg.env_id)
     return TrainResult(curve=curve, frames=frames, timings=timings, actor=ac.actor, out_dir=out)
+
+
+def _update(loss, optim_actor, optim_critic, sample):
+    """One gradient step of actor and critic on ``sample``; advances the BC schedule."""
+    stats = loss(sample)
+    optim_actor.zero_grad(set_to_none=True)
+    optim_critic.zero_grad(set_to_none=True)
+    (stats["loss_actor"] + stats["loss_value"] + stats["loss_bc"]).backward()
+    optim_actor.step()
+    optim_critic.step()
+    loss.bc_schedule.step()
+    return stats
 
 
 def _plot_curve(curve: list[list[float]], path: Path, *, title: str) -> None:
