@@ -6,14 +6,24 @@ from typing import Any
 
 from tbc.teachers.base import ScriptedTeacher
 from tbc.teachers.fetch import FetchPickAndPlaceTeacher, FetchPushTeacher
+from tbc.teachers.hand import HandPickAndPlaceTeacher, HandPushTeacher
 
-__all__ = ["FetchPickAndPlaceTeacher", "FetchPushTeacher", "ScriptedTeacher", "make_teacher"]
+__all__ = [
+    "FetchPickAndPlaceTeacher",
+    "FetchPushTeacher",
+    "HandPickAndPlaceTeacher",
+    "HandPushTeacher",
+    "ScriptedTeacher",
+    "make_teacher",
+]
 
 _TEACHERS: dict[tuple[str, str], type[ScriptedTeacher]] = {
     ("Fetch", "Push"): FetchPushTeacher,
     ("Fetch", "PickAndPlace"): FetchPickAndPlaceTeacher,
     ("Fetch", "PickAndPlaceButton"): FetchPickAndPlaceTeacher,
     ("Fetch", "PickAndPlacePlatform"): FetchPickAndPlaceTeacher,
+    ("Hand", "Push"): HandPushTeacher,
+    ("Hand", "PickAndPlace"): HandPickAndPlaceTeacher,
 }
 
 
