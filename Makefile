@@ -47,6 +47,7 @@ docs: setup
 bench: setup
 	$(PY) benchmarks/env_speed.py
 	$(PY) benchmarks/hand_speed.py
+	$(PY) benchmarks/yumi_speed.py
 	$(PY) benchmarks/teachers.py
 
 lint: setup

@@ -7,6 +7,7 @@ from typing import Any
 from tbc.teachers.base import ScriptedTeacher
 from tbc.teachers.fetch import FetchPickAndPlaceTeacher, FetchPushTeacher
 from tbc.teachers.hand import HandPickAndPlaceTeacher, HandPushTeacher
+from tbc.teachers.yumi import YumiConstrainedTeacher, YumiFullTeacher
 
 __all__ = [
     "FetchPickAndPlaceTeacher",
@@ -14,6 +15,8 @@ __all__ = [
     "HandPickAndPlaceTeacher",
     "HandPushTeacher",
     "ScriptedTeacher",
+    "YumiConstrainedTeacher",
+    "YumiFullTeacher",
     "make_teacher",
 ]
 
@@ -24,6 +27,12 @@ _TEACHERS: dict[tuple[str, str], type[ScriptedTeacher]] = {
     ("Fetch", "PickAndPlacePlatform"): FetchPickAndPlaceTeacher,
     ("Hand", "Push"): HandPushTeacher,
     ("Hand", "PickAndPlace"): HandPickAndPlaceTeacher,
+    ("YumiConstrained", "Push"): YumiConstrainedTeacher,
+    ("YumiConstrained", "PickAndPlace"): YumiConstrainedTeacher,
+    ("YumiConstrained", "PickAndPlaceButton"): YumiConstrainedTeacher,
+    ("YumiConstrained", "PickAndPlacePlatform"): YumiConstrainedTeacher,
+    ("Yumi", "Push"): YumiFullTeacher,
+    ("Yumi", "PickAndPlace"): YumiFullTeacher,
 }
 
 
