@@ -1,6 +1,6 @@
 # tbc: every target sets itself up on a fresh machine.
 #   make test   - create .venv if missing, install tbc[dev,docs] with pinned constraints, run pytest, build the docs
-#   make demo   - same set-up, then run the quick end-to-end recipe
+#   make demo   - same set-up, then run the quick end-to-end TBC pipeline (Fetch -> YuMi, a few minutes)
 #   make docs   - Sphinx HTML, warnings are errors
 #   make bench  - run the benchmarks (writes benchmarks/results/*.json)
 #   make lint   - ruff
@@ -36,7 +36,7 @@ test: setup
 	$(MAKE) --no-print-directory docs
 
 demo: setup
-	$(PY) examples/quickstart.py --out runs/demo
+	$(PY) examples/fetch_to_yumi.py --quick --out runs/demo
 
 docs: setup
 	rm -rf docs/_build docs/api/generated

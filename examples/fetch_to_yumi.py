@@ -20,6 +20,8 @@ from pathlib import Path
 import tbc
 
 PRESETS = {
+    "smoke": {"twins": 20, "cycles": 1, "epochs": 30, "lr": 1e-3, "demos": 1, "frames": 200, "eval_every": 100,
+              "eval_episodes": 2, "zero_shot_episodes": 2},
     "quick": {"twins": 60, "cycles": 2, "epochs": 30, "lr": 1e-3, "demos": 5, "frames": 3_000, "eval_every": 1_500,
               "eval_episodes": 10, "zero_shot_episodes": 10},
     "full": {"twins": 5_000, "cycles": 12, "epochs": 80, "lr": 1e-4, "demos": 100, "frames": 1_000_000,
@@ -33,6 +35,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--student", default="YumiConstrained", help="student robot name")
     parser.add_argument("--task", default="Push", help="target task name (e.g. Push, PushSphere)")
     parser.add_argument("--quick", action="store_true", help="small preset (what `make demo` runs)")
+    parser.add_argument("--preset", choices=sorted(PRESETS), default=None, help="overrides --quick")
     parser.add_argument("--out", type=Path, default=Path("runs/fetch_to_yumi"))
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
@@ -43,7 +46,7 @@ def main(argv: list[str] | None = None) -> dict:
     from tbc.pipeline import DemoSet, build_translator, fit_shared_space, generate_demos, make_demo_buffer
     from tbc.training import DDPGConfig, train_ddpg
 
-    p = PRESETS["quick" if args.quick else "full"]
+    p = PRESETS[args.preset or ("quick" if args.quick else "full")]
     ids = {name: f"tbc/{robot}{task}-v0" for name, robot, task in (
         ("proxy_teacher", args.teacher, "PickAndPlace"), ("proxy_student", args.student, "PickAndPlace"),
         ("target_teacher", args.teacher, args.task), ("target_student", args.student, args.task))}

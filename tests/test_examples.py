@@ -54,3 +54,14 @@ def test_train_from_scratch_bad_config(capsys):
     with pytest.raises(SystemExit):
         _load("train_from_scratch").main(["--set", "batchsize=3"])
     assert "unknown DDPGConfig fields" in capsys.readouterr().err
+
+
+def test_fetch_to_yumi_smoke_and_resume(tmp_path):
+    mod = _load("fetch_to_yumi")
+    summary = mod.main(["--preset", "smoke", "--out", str(tmp_path / "p")])
+    assert summary["ids"]["target_student"] == "tbc/YumiConstrainedPush-v0"
+    assert summary["demos"]["episodes"] >= 1 and summary["demos"]["student_steps"] >= 50
+    assert summary["tbc_curve"][0][0] == summary["demos"]["student_steps"]
+    assert (tmp_path / "p" / "comparison.png").exists()
+    again = mod.main(["--preset", "smoke", "--out", str(tmp_path / "p")])  # every stage resumes from disk
+    assert again["tbc_curve"] == summary["tbc_curve"] and again["zero_shot"] == summary["zero_shot"]
