@@ -22,6 +22,7 @@ class TranslatedEpisode:
 
     Attributes:
         success: Student success at the last step.
+        success_any: Student success at any step.
         steps: Student env steps.
         transitions: TorchRL-style transitions ``[T]`` (``observation``, ``desired_goal``,
             ``achieved_goal``, ``action``, ``next/...``) ready for a HER buffer.
@@ -32,6 +33,7 @@ class TranslatedEpisode:
     steps: int
     transitions: TensorDict
     min_grip_object_distance: float
+    success_any: bool = False
 
 
 class Translator:
@@ -64,6 +66,7 @@ class Translator:
         rows, first, t_done, s_done, closest = [], True, False, False, np.inf
         robot = s_env.unwrapped.robot
         info = {"is_success": 0.0}
+        any_success = False
         while not s_done:
             # the teacher moves first; the student tracks the translation of the state it reached
             if not t_done:
@@ -78,14 +81,16 @@ class Translator:
             next_obs, reward, s_term, s_trunc, info = s_env.step(action)
             closest = min(closest, float(np.linalg.norm(robot.grip_pos(s_env.unwrapped.data) - next_obs["achieved_goal"])))
             s_done = s_term or s_trunc
+            any_success = any_success or bool(info["is_success"])
             rows.append((s_obs, action, reward, next_obs, bool(s_term), bool(s_done)))
             s_obs, first = next_obs, False
-        return TranslatedEpisode(bool(info["is_success"]), len(rows), _to_transitions(rows), closest)
+        return TranslatedEpisode(bool(info["is_success"]), len(rows), _to_transitions(rows), closest, any_success)
 
     def zero_shot(self, seeds: range | list[int]) -> dict[str, float]:
-        """Success rate and mean closest approach of translated episodes over ``seeds``."""
+        """Success rates (last step, any step) and mean closest approach of translated episodes over ``seeds``."""
         eps = [self.run(s) for s in seeds]
         return {"success": float(np.mean([e.success for e in eps])),
+                "success_any": float(np.mean([e.success_any for e in eps])),
                 "min_grip_object_distance": float(np.mean([e.min_grip_object_distance for e in eps]))}
 
 

@@ -1,0 +1,61 @@
+"""Zero-shot transfer: teacher on the target task, cross-decoded, tracked by the student.
+
+Twin dataset (proxy task Pick & Place) -> shared space -> success of translated episodes on held-out seeds.
+
+Usage: python benchmarks/zero_shot.py [--twins 5000] [--cycles 1] [--epochs 80] [--episodes 300] [--workers 2]
+Writes ``benchmarks/results/zero_shot.json``: ``<teacher>_to_<student>/<task>/success_last`` and
+``/success_any`` (lower-case robot and task names), plus the AE's validation history.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from _common import write_result
+
+import tbc
+
+RUNS = Path("runs/zero_shot")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--teacher", default="Fetch")
+    parser.add_argument("--student", default="YumiConstrained")
+    parser.add_argument("--tasks", nargs="*", default=["Push", "PickAndPlace"])
+    parser.add_argument("--twins", type=int, default=5000)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--cycles", type=int, default=1)
+    parser.add_argument("--epochs", type=int, default=80)
+    parser.add_argument("--lr", type=float, default=1e-3)
+    parser.add_argument("--episodes", type=int, default=300)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    tbc.limit_threads(1)
+    from tbc.data import TwinConfig, generate_twins
+    from tbc.models import SharedSpaceConfig
+    from tbc.pipeline import build_translator, fit_shared_space
+
+    pair = f"{args.teacher.lower()}_to_{args.student.lower()}"
+    root = RUNS / pair
+    twins = generate_twins(TwinConfig(f"tbc/{args.teacher}PickAndPlace-v0", f"tbc/{args.student}PickAndPlace-v0",
+                                      n_episodes=args.twins, seed=args.seed, workers=args.workers), root / "twins")
+    cfg = SharedSpaceConfig(cycles=args.cycles, epochs_per_cycle=args.epochs, lr=args.lr, seed=args.seed)
+    res = fit_shared_space(twins, cfg, out_path=root / f"ae_c{args.cycles}_e{args.epochs}.pt")
+    metrics = {f"{pair}/twin_rejection_rate": round(twins.meta["rejection_rate"], 4)}
+    for task in args.tasks:
+        tr = build_translator(f"tbc/{args.teacher}{task}-v0", f"tbc/{args.student}{task}-v0", res.model)
+        zs = tr.zero_shot(range(9_000_000, 9_000_000 + args.episodes))
+        metrics[f"{pair}/{task.lower()}/success_last"] = zs["success"]
+        metrics[f"{pair}/{task.lower()}/success_any"] = zs["success_any"]
+        metrics[f"{pair}/{task.lower()}/min_grip_object_distance"] = round(zs["min_grip_object_distance"], 4)
+        print(task, zs, flush=True)
+    write_result("zero_shot", seeds=[args.seed], metrics=metrics,
+                 extra={"twins": args.twins, "shared_space": json.loads(json.dumps(cfg.__dict__, default=str)),
+                        "history": res.history, "best_cycle": res.best_cycle, "episodes": args.episodes})
+
+
+if __name__ == "__main__":
+    main()
