@@ -10,6 +10,7 @@ Writes ``benchmarks/results/zero_shot.json``: ``<teacher>_to_<student>/<task>/su
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 from pathlib import Path
 
@@ -53,8 +54,8 @@ def main() -> None:
         metrics[f"{pair}/{task.lower()}/min_grip_object_distance"] = round(zs["min_grip_object_distance"], 4)
         print(task, zs, flush=True)
     write_result("zero_shot", seeds=[args.seed], metrics=metrics,
-                 extra={"twins": args.twins, "shared_space": json.loads(json.dumps(cfg.__dict__, default=str)),
-                        "history": res.history, "best_cycle": res.best_cycle, "episodes": args.episodes})
+                 extra={"twins": args.twins, "shared_space": json.loads(json.dumps(dataclasses.asdict(cfg), default=str)),
+                        "history": json.loads(json.dumps(res.history, default=float)), "best_cycle": res.best_cycle, "episodes": args.episodes})
 
 
 if __name__ == "__main__":
