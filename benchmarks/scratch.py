@@ -19,7 +19,7 @@ import numpy as np
 
 from _common import RESULTS, write_result
 
-RUNS = Path("runs/scratch")
+RUNS = Path(__file__).resolve().parent.parent / "runs" / "scratch"
 
 
 def run_one(args: tuple[str, int, int, dict]) -> str:

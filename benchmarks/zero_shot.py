@@ -18,7 +18,7 @@ from _common import write_result
 
 import tbc
 
-RUNS = Path("runs/zero_shot")
+RUNS = Path(__file__).resolve().parent.parent / "runs" / "zero_shot"
 
 
 def main() -> None:
