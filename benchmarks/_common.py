@@ -25,7 +25,7 @@ def write_result(name: str, *, seeds: list[int], metrics: dict[str, float], curv
     RESULTS.mkdir(parents=True, exist_ok=True)
     doc = {
         "command": " ".join([Path(sys.executable).name, *sys.argv]),
-        "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "date": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         "machine": machine(),
         "seeds": seeds,
         "metrics": metrics,

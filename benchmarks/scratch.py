@@ -16,7 +16,6 @@ import multiprocessing as mp
 from pathlib import Path
 
 import numpy as np
-
 from _common import RESULTS, write_result
 
 RUNS = Path(__file__).resolve().parent.parent / "runs" / "scratch"

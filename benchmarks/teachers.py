@@ -11,11 +11,11 @@ import argparse
 
 import gymnasium as gym
 import numpy as np
+from _common import write_result
 from tqdm import tqdm
 
 import tbc
 import tbc.envs
-from _common import write_result
 from tbc.teachers import make_teacher
 
 

@@ -40,8 +40,8 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
     tbc.limit_threads(1)
-    from tbc.envs import ENV_IDS
     from tbc.data import TwinConfig, generate_twins
+    from tbc.envs import ENV_IDS
     from tbc.models import PairedAutoencoder, SharedSpaceConfig
     from tbc.pipeline import DemoSet, build_translator, fit_shared_space, generate_demos, make_demo_buffer
     from tbc.training import DDPGConfig, train_ddpg

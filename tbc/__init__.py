@@ -32,7 +32,17 @@ __all__ = ["__version__", "limit_threads", *_SUBPACKAGES]
 
 if TYPE_CHECKING:  # pragma: no cover
     from tbc import (  # noqa: F401
-        alignment, collectors, controllers, data, envs, models, modules, objectives, replay, teachers, training,
+        alignment,
+        collectors,
+        controllers,
+        data,
+        envs,
+        models,
+        modules,
+        objectives,
+        replay,
+        teachers,
+        training,
         transforms,
     )
 
