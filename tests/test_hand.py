@@ -1,4 +1,5 @@
-"""Shadow Hand robot: env contract, twin resets with Fetch, forearm tracking, scripted grasp and lift."""
+"""Shadow Hand robot (the env contract runs over every id in test_env_contract.py): twin resets with Fetch,
+forearm tracking, scripted grasp and lift."""
 
 from __future__ import annotations
 
@@ -6,7 +7,6 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
-import test_env_contract as contract  # tests/ is on sys.path under pytest's default import mode
 
 import tbc.envs
 from tbc.envs.hand import HandRobot
@@ -15,38 +15,9 @@ from tbc.envs.hand_scene import FOREARM_HIGH, FOREARM_LOW, HAND_JOINTS
 HAND_IDS = [i for i in tbc.envs.ENV_IDS if i.startswith("tbc/Hand")]
 
 
-@pytest.fixture(scope="module", params=HAND_IDS)
-def env(request):
-    e = gym.make(request.param)
-    yield e
-    e.close()
-
-
 def test_hand_ids_registered():
     assert HAND_IDS == [f"tbc/Hand{t}-v0" for t in ("Push", "PushSphere", "PickAndPlace", "PickAndPlaceSphere")]
     assert all(tbc.envs.REGISTRY[i].max_episode_steps == 100 for i in HAND_IDS)
-
-
-# -- the contract of every tbc env, on the Hand ids ----------------------------------------------
-def test_contract_gymnasium_check_env(env):
-    contract.test_gymnasium_check_env(env)
-
-
-@pytest.mark.parametrize("env_id", HAND_IDS)
-def test_contract_torchrl_check_env_specs(env_id):
-    contract.test_torchrl_check_env_specs(env_id)
-
-
-def test_contract_seeded_reset_is_deterministic(env):
-    contract.test_seeded_reset_is_deterministic(env)
-
-
-def test_contract_task_spec_replays_in_table_frame(env):
-    contract.test_task_spec_replays_in_table_frame(env)
-
-
-def test_contract_compute_reward_batched(env):
-    contract.test_compute_reward_batched_equals_steps(env)
 
 
 # -- layout and scene --------------------------------------------------------------------------

@@ -5,22 +5,13 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
-from gymnasium.utils.env_checker import check_env
-from torchrl.envs.utils import check_env_specs
 
 import tbc.envs
-from tbc.envs import TaskSpec, make_env
+from tbc.envs import TaskSpec
 from tbc.envs.yumi import FINGER_HOLD, YUMI_REST_QPOS, YumiConstrainedRobot
 
 YUMI_IDS = [i for i in tbc.envs.ENV_IDS if i.startswith("tbc/Yumi")]
 STEP = 0.05  # m of grasp-centre command per unit action and step
-
-
-@pytest.fixture(scope="module", params=YUMI_IDS)
-def env(request):
-    e = gym.make(request.param)
-    yield e
-    e.close()
 
 
 @pytest.fixture()
@@ -40,7 +31,7 @@ def _obs(env, action):
     return env.step(np.asarray(action, dtype=np.float32))[0]["observation"]
 
 
-# -- the env contract (as tests/test_env_contract.py, on the YuMi ids) --------------------------------
+# -- registration (the env contract itself runs over every id in tests/test_env_contract.py) --
 
 
 def test_registered_ids_and_attributes():
@@ -58,58 +49,6 @@ def test_registered_ids_and_attributes():
     assert not ws.contains(ws.parking)
     assert u.model.nu == 14 and u.model.nq == 14 + 7  # rigid fingers: arms and the object only
     assert gym.make("tbc/YumiPush-v0").unwrapped.model.nu == 18
-
-
-def test_gymnasium_check_env(env):
-    check_env(env.unwrapped, skip_render_check=True)
-
-
-@pytest.mark.parametrize("env_id", YUMI_IDS)
-def test_torchrl_check_env_specs(env_id):
-    tenv = make_env(env_id)
-    check_env_specs(tenv, seed=0)
-    td = tenv.rollout(5)
-    assert td["next", "is_success"].dtype.is_floating_point
-    assert td["next", "step_count"][-1].item() == 5
-
-
-def test_seeded_reset_is_deterministic(env):
-    o1, _ = env.reset(seed=123)
-    actions = [env.action_space.sample() for _ in range(5)]
-    traj1 = [env.step(a)[0]["observation"] for a in actions]
-    o2, _ = env.reset(seed=123)
-    traj2 = [env.step(a)[0]["observation"] for a in actions]
-    for k in o1:
-        np.testing.assert_array_equal(o1[k], o2[k])
-    np.testing.assert_array_equal(np.stack(traj1), np.stack(traj2))
-    o3, _ = env.reset(seed=124)
-    assert not np.array_equal(o1["desired_goal"], o3["desired_goal"])
-
-
-def test_task_spec_replays_in_table_frame(env):
-    u = env.unwrapped
-    env.reset(seed=7)
-    spec = u.task_spec
-    fresh = gym.make(env.spec.id)
-    obs, _ = fresh.reset(seed=99, options={"task": spec.to_dict()})
-    np.testing.assert_allclose(obs["desired_goal"], spec.goal, atol=1e-3)  # table frame = world frame
-    if u.task.name != "PickAndPlaceButton":  # the button task parks the object until pressed
-        np.testing.assert_allclose(obs["achieved_goal"][:2], spec.object_pos[:2], atol=1e-3)
-    assert fresh.unwrapped.task_spec == spec
-
-
-def test_compute_reward_batched_equals_steps(env):
-    obs, _ = env.reset(seed=5)
-    achieved, desired, rewards = [], [], []
-    for _ in range(20):
-        obs, r, *_ = env.step(env.action_space.sample())
-        achieved.append(obs["achieved_goal"])
-        desired.append(obs["desired_goal"])
-        rewards.append(r)
-    batch = env.unwrapped.compute_reward(np.stack(achieved), np.stack(desired), None)
-    np.testing.assert_array_equal(batch, np.asarray(rewards, dtype=np.float32))
-    g = np.zeros((2, 3, 3))
-    assert env.unwrapped.compute_reward(g, g + 0.01, None).tolist() == [[0.0] * 3] * 2
 
 
 def test_random_actions_stay_stable_and_finite():
