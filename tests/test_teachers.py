@@ -10,22 +10,15 @@ import torch
 import tbc.envs  # noqa: F401
 from tbc.envs import make_env
 from tbc.teachers import FetchPickAndPlaceTeacher, make_teacher
+from tbc.training import evaluate_policy
 
 FETCH_IDS = [i for i in tbc.envs.ENV_IDS if i.startswith("tbc/Fetch")]
 
 
-def run_episodes(env_id: str, seeds, **make_kwargs) -> float:
+def run_episodes(env_id: str, seeds: range, **make_kwargs) -> float:
+    """Success at the last step of the scripted teacher over contiguous seeds."""
     env = gym.make(env_id, **make_kwargs)
-    teacher = make_teacher(env)
-    wins = []
-    for seed in seeds:
-        obs, _ = env.reset(seed=seed)
-        first, done = True, False
-        while not done:
-            obs, _, term, trunc, info = env.step(teacher.act(obs, first=first))
-            first, done = False, term or trunc
-        wins.append(float(info["is_success"]))
-    return float(np.mean(wins))
+    return evaluate_policy(make_teacher(env), env_id, episodes=len(seeds), seed=seeds.start, env=env)["success"]
 
 
 @pytest.mark.parametrize("env_id", FETCH_IDS)

@@ -11,23 +11,16 @@ import torch
 import tbc.envs
 from tbc.envs import make_env
 from tbc.teachers import HandPickAndPlaceTeacher, HandPushTeacher, make_teacher
+from tbc.training import evaluate_policy
 
 torch.set_num_threads(1)
 
 HAND_IDS = [i for i in tbc.envs.ENV_IDS if i.startswith("tbc/Hand")]
 
 
-def run_episodes(env: gym.Env, seeds) -> float:
-    teacher = make_teacher(env)
-    wins = []
-    for seed in seeds:
-        obs, _ = env.reset(seed=seed)
-        first, done = True, False
-        while not done:
-            obs, _, term, trunc, info = env.step(teacher.act(obs, first=first))
-            first, done = False, term or trunc
-        wins.append(float(info["is_success"]))
-    return float(np.mean(wins))
+def run_episodes(env: gym.Env, seeds: range) -> float:
+    """Success at the last step of the scripted teacher over contiguous seeds."""
+    return evaluate_policy(make_teacher(env), env.spec.id, episodes=len(seeds), seed=seeds.start, env=env)["success"]
 
 
 @pytest.mark.parametrize("env_id", HAND_IDS)
