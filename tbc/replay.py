@@ -274,7 +274,9 @@ def make_her_buffer(
         )
     else:
         raise ValueError(f"storage must be 'lazy' or 'memmap', got {storage!r}")
-    if not isinstance(reward_fn, GoalRewardFn):
+    from tbc.envs.factory import GoalReward
+
+    if not isinstance(reward_fn, (GoalRewardFn, GoalReward)):  # both already read a TensorDict
         reward_fn = GoalRewardFn(reward_fn, achieved_goal_key=achieved_goal_key, goal_key=goal_key)
     return EpisodeHERReplayBuffer(
         reward_fn,

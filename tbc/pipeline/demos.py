@@ -122,11 +122,11 @@ def make_demo_buffer(demos: DemoSet, *, batch_size: int, threshold: float = 0.05
         >>> len(rb)
         5
     """
-    from tbc.replay import GoalRewardFn, make_her_buffer, sparse_goal_reward
+    from tbc.envs.factory import GoalReward
+    from tbc.replay import make_her_buffer
 
     n = demos.transitions.shape[0]
-    rb = make_her_buffer(GoalRewardFn(lambda a, d: sparse_goal_reward(a, d, threshold)), max(n, batch_size),
-                         batch_size, her_ratio=her_ratio)
+    rb = make_her_buffer(GoalReward(threshold), max(n, batch_size), batch_size, her_ratio=her_ratio)
     from tbc.training.ddpg import TRANSITION_KEYS
 
     rb.extend(demos.transitions.select(*TRANSITION_KEYS, strict=False))

@@ -78,16 +78,14 @@ def _build(cfg: DDPGConfig, env):
 
     from tbc.modules import make_ddpg_actor_critic
     from tbc.objectives import BCWeightSchedule, DDPGBCLoss
-    from tbc.replay import GoalRewardFn, make_her_buffer, sparse_goal_reward
+    from tbc.replay import make_her_buffer
 
     obs_dim = env.observation_spec["observation"].shape[-1]
     goal_dim = env.observation_spec["desired_goal"].shape[-1]
     act_dim = env.action_spec.shape[-1]
     ac = make_ddpg_actor_critic(obs_dim, goal_dim, act_dim, hidden=cfg.hidden,
                                 noise_sigma=cfg.noise_sigma, random_eps=cfg.random_eps)
-    threshold = env.reward_fn.threshold
-    reward = GoalRewardFn(lambda a, d: sparse_goal_reward(a, d, threshold))
-    buffer = make_her_buffer(reward, cfg.buffer_size, cfg.batch_size, her_ratio=cfg.her_ratio)
+    buffer = make_her_buffer(env.reward_fn, cfg.buffer_size, cfg.batch_size, her_ratio=cfg.her_ratio)
     schedule = BCWeightSchedule(cfg.bc_coef, cfg.bc_final if cfg.bc_schedule != "constant" else cfg.bc_coef,
                                 kind=cfg.bc_schedule, num_steps=cfg.bc_steps) if cfg.bc_schedule != "exponential" \
         else BCWeightSchedule(cfg.bc_coef, cfg.bc_final, kind="exponential", num_steps=cfg.bc_steps)
