@@ -1,7 +1,8 @@
 """Twin-dataset generation speed and rejection rate for the teacher/student pairs of the thesis.
 
 Usage: python benchmarks/twins.py [--episodes 5000] [--workers 2] [--pairs fetch_to_yumiconstrained ...]
-Writes ``benchmarks/results/twins.json`` with ``<pair>/seconds_per_5000`` (measured seconds scaled to
+Datasets are kept in ``runs/twins/<pair>`` (``benchmarks/zero_shot.py`` reuses them); an existing one is
+deleted first so the timing covers a full generation. Writes ``benchmarks/results/twins.json`` with ``<pair>/seconds_per_5000`` (measured seconds scaled to
 5 000 episodes when ``--episodes`` is smaller; ``<pair>/episodes_measured`` says how many were made) and
 ``<pair>/rejection_rate``.
 """
@@ -10,13 +11,14 @@ from __future__ import annotations
 
 import argparse
 import shutil
-import tempfile
 import time
+from pathlib import Path
 
 from _common import write_result
 
 import tbc
 
+RUNS = Path(__file__).resolve().parent.parent / "runs" / "twins"
 PAIRS = {
     "fetch_to_yumiconstrained": ("tbc/FetchPickAndPlace-v0", "tbc/YumiConstrainedPickAndPlace-v0"),
     "hand_to_yumiconstrained": ("tbc/HandPickAndPlace-v0", "tbc/YumiConstrainedPickAndPlace-v0"),
@@ -38,14 +40,12 @@ def main() -> None:
     metrics = {}
     for name in args.pairs:
         teacher, student = PAIRS[name]
-        out = tempfile.mkdtemp(prefix=f"twins_{name}_")
-        try:
-            t0 = time.perf_counter()
-            ds = generate_twins(TwinConfig(teacher, student, n_episodes=args.episodes, seed=args.seed,
-                                           workers=args.workers, chunk_size=50), out)
-            seconds = time.perf_counter() - t0
-        finally:
-            shutil.rmtree(out, ignore_errors=True)
+        out = RUNS / name
+        shutil.rmtree(out, ignore_errors=True)
+        t0 = time.perf_counter()
+        ds = generate_twins(TwinConfig(teacher, student, n_episodes=args.episodes, seed=args.seed,
+                                       workers=args.workers, chunk_size=50), out)
+        seconds = time.perf_counter() - t0
         metrics[f"{name}/seconds_per_5000"] = round(seconds * 5000 / args.episodes, 1)
         metrics[f"{name}/episodes_measured"] = args.episodes
         metrics[f"{name}/rejection_rate"] = round(ds.meta["rejection_rate"], 4)

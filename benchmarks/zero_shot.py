@@ -41,9 +41,12 @@ def main() -> None:
 
     pair = f"{args.teacher.lower()}_to_{args.student.lower()}"
     root = RUNS / pair
+    twins_dir = RUNS.parent / "twins" / pair  # made by benchmarks/twins.py; resumed or generated here
     twins = generate_twins(TwinConfig(f"tbc/{args.teacher}PickAndPlace-v0", f"tbc/{args.student}PickAndPlace-v0",
-                                      n_episodes=args.twins, seed=args.seed, workers=args.workers), root / "twins")
+                                      n_episodes=args.twins, seed=args.seed, workers=args.workers, chunk_size=50),
+                           twins_dir)
     cfg = SharedSpaceConfig(cycles=args.cycles, epochs_per_cycle=args.epochs, lr=args.lr, seed=args.seed)
+    root.mkdir(parents=True, exist_ok=True)
     res = fit_shared_space(twins, cfg, out_path=root / f"ae_c{args.cycles}_e{args.epochs}.pt")
     metrics = {f"{pair}/twin_rejection_rate": round(twins.meta["rejection_rate"], 4)}
     for task in args.tasks:
