@@ -299,3 +299,21 @@ def test_constrained_grippers_squeeze_and_lift_a_box() -> None:
     command([0.05, 0.0, 0.085], 0.05, 30)
     assert data.xpos[box][2] - start[2] > 0.055
     assert np.all(np.isfinite(data.qpos))
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_pk_ik_256_targets_20_iterations_from_ready(arm) -> None:
+    """Issue #4's check: 256 random reachable targets per arm, <= 20 iterations from the ready pose.
+
+    Measured: 99.2 % (left) and 98.0 % (right) of the targets end within 5 mm; the rest lie near joint
+    limits where 20 damped steps are not enough (max error 6 mm / 16 mm). The test pins that level.
+    """
+    ik = YumiArmIK(arm, iterations=20, restarts=1)
+    gen = torch.Generator().manual_seed(1)
+    ready = ik.ready_qpos()
+    q_true = torch.clamp(ready + 0.6 * torch.randn(256, 7, generator=gen, dtype=torch.float64), ik.low, ik.high)
+    pos, _ = ik.forward_kinematics(q_true)
+    q = ik(ready.expand(256, 7), pos)
+    err = (ik.forward_kinematics(q)[0] - pos).norm(dim=-1)
+    assert (err < 5e-3).float().mean() >= 0.975
+    assert torch.isfinite(q).all()
