@@ -10,11 +10,12 @@ deleted first so the timing covers a full generation. Writes ``benchmarks/result
 from __future__ import annotations
 
 import argparse
+import json
 import shutil
 import time
 from pathlib import Path
 
-from _common import write_result
+from _common import RESULTS, write_result
 
 import tbc
 
@@ -50,6 +51,10 @@ def main() -> None:
         metrics[f"{name}/episodes_measured"] = args.episodes
         metrics[f"{name}/rejection_rate"] = round(ds.meta["rejection_rate"], 4)
         print(name, metrics)
+    previous = RESULTS / "twins.json"  # keep the other pairs' numbers from earlier runs
+    if previous.exists():
+        old = json.loads(previous.read_text())["metrics"]
+        metrics = {**{k: v for k, v in old.items() if k.split("/")[0] not in args.pairs}, **metrics}
     write_result("twins", seeds=[args.seed], metrics=metrics, extra={"workers": args.workers})
 
 
