@@ -78,3 +78,12 @@ def test_config_and_load_errors(tmp_path):
         TwinDataset.load(tmp_path / "bad")
     ds = TwinDataset.load(tmp_path / "d", teacher_env=gym.make(PAIR[0]))
     assert len(ds) == 1
+
+
+def test_worker_count_does_not_change_the_dataset(tmp_path):
+    one = generate_twins(TwinConfig(*PAIR, n_episodes=2, chunk_size=1, seed=3), tmp_path / "a", progress=False)
+    two = generate_twins(TwinConfig(*PAIR, n_episodes=2, chunk_size=1, seed=3, workers=2), tmp_path / "b", progress=False)
+    assert _equal(one.data, two.data)
+    # and a run made with one worker may be resumed with two
+    again = generate_twins(TwinConfig(*PAIR, n_episodes=2, chunk_size=1, seed=3, workers=2), tmp_path / "a", progress=False)
+    assert _equal(again.data, one.data)

@@ -217,7 +217,11 @@ def generate_twins(config: TwinConfig, out_dir: str | Path, *, progress: bool = 
     cfg_file = root / "config.json"
     if cfg_file.exists():
         saved = json.loads(cfg_file.read_text())
-        if saved != asdict(config):
+        # the number of workers does not change the content: any may resume a run
+        same = {k: v for k, v in saved.items() if k != "workers"} == {
+            k: v for k, v in asdict(config).items() if k != "workers"
+        }
+        if not same:
             raise ValueError(f"{root} holds a twin dataset with a different config {saved}; use another folder")
     else:
         _atomic_write(cfg_file, json.dumps(asdict(config), indent=2))
