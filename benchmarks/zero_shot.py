@@ -33,6 +33,7 @@ def main() -> None:
     parser.add_argument("--lr", type=float, default=1e-3)
     parser.add_argument("--episodes", type=int, default=300)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--gain", type=float, default=None, help="tracking gain (default: the tracker's)")
     args = parser.parse_args()
     tbc.limit_threads(1)
     from tbc.data import TwinConfig, generate_twins
@@ -47,10 +48,18 @@ def main() -> None:
                            twins_dir)
     cfg = SharedSpaceConfig(cycles=args.cycles, epochs_per_cycle=args.epochs, lr=args.lr, seed=args.seed)
     root.mkdir(parents=True, exist_ok=True)
-    res = fit_shared_space(twins, cfg, out_path=root / f"ae_c{args.cycles}_e{args.epochs}.pt")
+    model_path = root / f"ae_c{args.cycles}_e{args.epochs}_lr{args.lr:g}_s{args.seed}.pt"
+    if model_path.exists():  # same twins and settings: reuse the trained model and its history
+        from tbc.models import PairedAutoencoder
+
+        model = PairedAutoencoder.load(model_path)
+        history = json.loads(Path(str(model_path) + ".history.json").read_text())
+    else:
+        res = fit_shared_space(twins, cfg, out_path=model_path)
+        model, history = res.model, res.history
     metrics = {f"{pair}/twin_rejection_rate": round(twins.meta["rejection_rate"], 4)}
     for task in args.tasks:
-        tr = build_translator(f"tbc/{args.teacher}{task}-v0", f"tbc/{args.student}{task}-v0", res.model)
+        tr = build_translator(f"tbc/{args.teacher}{task}-v0", f"tbc/{args.student}{task}-v0", model, gain=args.gain)
         zs = tr.zero_shot(range(9_000_000, 9_000_000 + args.episodes))
         metrics[f"{pair}/{task.lower()}/success_last"] = zs["success"]
         metrics[f"{pair}/{task.lower()}/success_any"] = zs["success_any"]
@@ -58,7 +67,8 @@ def main() -> None:
         print(task, zs, flush=True)
     write_result("zero_shot", seeds=[args.seed], metrics=metrics,
                  extra={"twins": args.twins, "shared_space": json.loads(json.dumps(dataclasses.asdict(cfg), default=str)),
-                        "history": json.loads(json.dumps(res.history, default=float)), "best_cycle": res.best_cycle, "episodes": args.episodes})
+                        "tracking_gain": tr.tracker.gain,
+                        "history": json.loads(json.dumps(history, default=float)), "episodes": args.episodes})
 
 
 if __name__ == "__main__":

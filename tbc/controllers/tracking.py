@@ -43,6 +43,10 @@ class YumiConstrainedTracker(_Tracker):
     centre ``pos_scale`` m), gap command = the decoded distance between the two gripper centres, mapped
     from ``gap_range`` to [-1, 1].
 
+    The env integrates the command into a grasp-centre target that leads the measured grasp centre, so a
+    gain of 1 overshoots: 0.5 was best in zero-shot Fetch -> YuMi Pick & Place on tuning seeds
+    8 000 000-8 000 059 (0.67 success at the last step vs 0.17 at 1.5, 0.55 at 0.3).
+
     Args:
         gain: Proportional gain on the grasp-centre error (metres -> action units x ``pos_scale``).
         pos_scale: Metres per unit of position action of the env.
@@ -52,7 +56,7 @@ class YumiConstrainedTracker(_Tracker):
         >>> import torch
         >>> from tensordict import TensorDict
         >>> from tbc.controllers.tracking import YumiConstrainedTracker
-        >>> tr = YumiConstrainedTracker()
+        >>> tr = YumiConstrainedTracker(gain=1.0)
         >>> td = TensorDict({"observation": torch.zeros(1, 33), "target_grasp_centre": torch.tensor([[0.01, 0, 0]]),
         ...                  "target_left": torch.tensor([[0.0, 0.0625, 0]]), "target_right": torch.tensor([[0.0, -0.0625, 0]])}, [1])
         >>> [round(float(a), 3) for a in tr(td)["action"][0]]
@@ -62,7 +66,7 @@ class YumiConstrainedTracker(_Tracker):
     in_keys = ["observation", "target_grasp_centre", "target_left", "target_right"]
     out_keys = ["action"]
 
-    def __init__(self, gain: float = 1.0, pos_scale: float = 0.05, gap_range: tuple[float, float] = (0.05, 0.20)) -> None:
+    def __init__(self, gain: float = 0.5, pos_scale: float = 0.05, gap_range: tuple[float, float] = (0.05, 0.20)) -> None:
         super().__init__(gain)
         self.pos_scale = float(pos_scale)
         self.gap_lo, self.gap_hi = map(float, gap_range)

@@ -114,8 +114,10 @@ def _to_transitions(rows: list) -> TensorDict:
     }, [n])
 
 
-def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: float = 1.0) -> Translator:
+def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: float | None = None) -> Translator:
     """A :class:`Translator` for two env ids and a trained paired autoencoder (teacher = robot a).
+
+    ``gain`` overrides the tracking controller's default gain.
 
     Example:
         >>> import torch
@@ -141,4 +143,5 @@ def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: floa
     if robot not in trackers:
         raise ValueError(f"no tracking controller for student robot {robot!r}; available: {sorted(trackers)}")
     decode = CrossDecode(model, parts=tracker_parts(robot))
-    return Translator(teacher_env, make_teacher(teacher_env), student_env, decode, trackers[robot](gain=gain))
+    tracker = trackers[robot]() if gain is None else trackers[robot](gain=gain)
+    return Translator(teacher_env, make_teacher(teacher_env), student_env, decode, tracker)
