@@ -65,3 +65,11 @@ def test_fetch_to_yumi_smoke_and_resume(tmp_path):
     assert (tmp_path / "p" / "comparison.png").exists()
     again = mod.main(["--preset", "smoke", "--out", str(tmp_path / "p")])  # every stage resumes from disk
     assert again["tbc_curve"] == summary["tbc_curve"] and again["zero_shot"] == summary["zero_shot"]
+
+
+def test_shared_space_and_zero_shot_quick(tmp_path):
+    res = _load("train_shared_space").main(["--quick", "--out", str(tmp_path / "ae.pt")])
+    assert (tmp_path / "ae.pt").exists() and res.model.layout["robot_b"] == "YumiConstrained"
+    out = _load("zero_shot").main(["--quick", "--model", str(tmp_path / "ae.pt"), "--out", str(tmp_path / "zs.json")])
+    assert out["episodes"] == 5 and 0.0 <= out["success"] <= out["success_any"] <= 1.0
+    assert json.loads((tmp_path / "zs.json").read_text()) == out
