@@ -168,8 +168,12 @@ class _YumiBase(Robot):
         mujoco.mj_forward(model, data)
         self.rest_sites = data.site_xpos[self._sites].copy()
 
-    def on_reset(self, model: mujoco.MjModel, data: mujoco.MjData, task: Any, rng: np.random.Generator) -> None:
-        """Per-episode reset hook (called by :class:`~tbc.envs.ManipulationEnv` after the task is placed)."""
+    def on_reset(self, model: mujoco.MjModel, data: mujoco.MjData, task: Any, rng: np.random.Generator) -> bool:
+        """Per-episode reset hook (called by :class:`~tbc.envs.ManipulationEnv` after the task is placed).
+
+        Returns whether the simulation state changed (it does not: only the robot's own commands reset).
+        """
+        return False
 
     # -- helpers -----------------------------------------------------------------------------
     def joint_command(self, data: mujoco.MjData) -> np.ndarray:
@@ -332,9 +336,10 @@ class YumiConstrainedRobot(_YumiBase):
         self.gap = self.rest_gap
         self.target_clipped = False
 
-    def on_reset(self, model: mujoco.MjModel, data: mujoco.MjData, task: Any, rng: np.random.Generator) -> None:
+    def on_reset(self, model: mujoco.MjModel, data: mujoco.MjData, task: Any, rng: np.random.Generator) -> bool:
         """Reset the commanded grasp centre and gap to the rest pose (the joints are reset by the env)."""
         self._reset_command()
+        return False
 
     @staticmethod
     def gap_to_action(gap: float) -> float:
