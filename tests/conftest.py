@@ -10,3 +10,15 @@ os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
 import torch  # noqa: E402
 
 torch.set_num_threads(1)
+
+
+def teacher_success(env_id: str, seeds: range, **make_kwargs) -> float:
+    """Success at the last step of an env's scripted teacher over contiguous seeds."""
+    import gymnasium as gym
+
+    import tbc.envs  # noqa: F401
+    from tbc.teachers import make_teacher
+    from tbc.training import evaluate_policy
+
+    env = gym.make(env_id, **make_kwargs)
+    return evaluate_policy(make_teacher(env), env_id, episodes=len(seeds), seed=seeds.start, env=env)["success"]

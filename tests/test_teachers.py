@@ -6,24 +6,18 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from conftest import teacher_success
 
 import tbc.envs  # noqa: F401
 from tbc.envs import make_env
 from tbc.teachers import FetchPickAndPlaceTeacher, make_teacher
-from tbc.training import evaluate_policy
 
 FETCH_IDS = [i for i in tbc.envs.ENV_IDS if i.startswith("tbc/Fetch")]
 
 
-def run_episodes(env_id: str, seeds: range, **make_kwargs) -> float:
-    """Success at the last step of the scripted teacher over contiguous seeds."""
-    env = gym.make(env_id, **make_kwargs)
-    return evaluate_policy(make_teacher(env), env_id, episodes=len(seeds), seed=seeds.start, env=env)["success"]
-
-
 @pytest.mark.parametrize("env_id", FETCH_IDS)
 def test_fetch_teacher_succeeds_on_fixed_seeds(env_id):
-    assert run_episodes(env_id, range(20)) >= 0.8
+    assert teacher_success(env_id, range(20)) >= 0.8
 
 
 def test_teacher_as_torchrl_policy_resets_phase_per_episode():

@@ -7,25 +7,20 @@ import mujoco
 import numpy as np
 import pytest
 import torch
+from conftest import teacher_success
 
 import tbc.envs
 from tbc.envs import make_env
 from tbc.teachers import HandPickAndPlaceTeacher, HandPushTeacher, make_teacher
-from tbc.training import evaluate_policy
 
 torch.set_num_threads(1)
 
 HAND_IDS = [i for i in tbc.envs.ENV_IDS if i.startswith("tbc/Hand")]
 
 
-def run_episodes(env: gym.Env, seeds: range) -> float:
-    """Success at the last step of the scripted teacher over contiguous seeds."""
-    return evaluate_policy(make_teacher(env), env.spec.id, episodes=len(seeds), seed=seeds.start, env=env)["success"]
-
-
 @pytest.mark.parametrize("env_id", HAND_IDS)
 def test_hand_teacher_succeeds_on_fixed_seeds(env_id):
-    assert run_episodes(gym.make(env_id), range(20)) >= 0.8
+    assert teacher_success(env_id, range(20)) >= 0.8
 
 
 def test_make_teacher_picks_the_hand_teachers():

@@ -6,19 +6,13 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from conftest import teacher_success
 
 import tbc.envs
 from tbc.envs import make_env
 from tbc.teachers import YumiConstrainedTeacher, YumiFullTeacher, make_teacher
-from tbc.training import evaluate_policy
 
 YUMI_IDS = [i for i in tbc.envs.ENV_IDS if i.startswith("tbc/Yumi")]
-
-
-def run_episodes(env_id: str, seeds: range, **make_kwargs) -> float:
-    """Success at the last step of the scripted teacher over contiguous seeds."""
-    env = gym.make(env_id, **make_kwargs)
-    return evaluate_policy(make_teacher(env), env_id, episodes=len(seeds), seed=seeds.start, env=env)["success"]
 
 
 def test_every_yumi_id_has_a_teacher():
@@ -30,7 +24,7 @@ def test_every_yumi_id_has_a_teacher():
 
 @pytest.mark.parametrize("env_id", YUMI_IDS)
 def test_yumi_teacher_succeeds_on_fixed_seeds(env_id):
-    assert run_episodes(env_id, range(20)) >= 0.8
+    assert teacher_success(env_id, range(20)) >= 0.8
 
 
 def test_teacher_as_torchrl_policy_resets_phase_per_episode():
