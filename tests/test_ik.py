@@ -301,19 +301,21 @@ def test_constrained_grippers_squeeze_and_lift_a_box() -> None:
     assert np.all(np.isfinite(data.qpos))
 
 
+@pytest.mark.parametrize("seed", [1, 2])
 @pytest.mark.parametrize("arm", ARMS)
-def test_pk_ik_256_targets_20_iterations_from_ready(arm) -> None:
+def test_pk_ik_256_targets_20_iterations_from_ready(arm, seed) -> None:
     """Issue #4's check: 256 random reachable targets per arm, <= 20 iterations from the ready pose.
 
-    Measured: 99.2 % (left) and 98.0 % (right) of the targets end within 5 mm; the rest lie near joint
-    limits where 20 damped steps are not enough (max error 6 mm / 16 mm). The test pins that level.
+    Targets are the forward kinematics of random configurations around the ready pose (0.6 rad per
+    joint, clamped to the limits); no restarts are allowed, so this is 20 iterations and nothing more.
     """
-    ik = YumiArmIK(arm, iterations=20, restarts=1)
-    gen = torch.Generator().manual_seed(1)
+    ik = YumiArmIK(arm, iterations=20, restarts=0)
+    gen = torch.Generator().manual_seed(seed)
     ready = ik.ready_qpos()
     q_true = torch.clamp(ready + 0.6 * torch.randn(256, 7, generator=gen, dtype=torch.float64), ik.low, ik.high)
     pos, _ = ik.forward_kinematics(q_true)
     q = ik(ready.expand(256, 7), pos)
     err = (ik.forward_kinematics(q)[0] - pos).norm(dim=-1)
-    assert (err < 5e-3).float().mean() >= 0.975
+    assert float(err.max()) < 5e-3, float(err.max())
     assert torch.isfinite(q).all()
+    assert bool(((q >= ik.low) & (q <= ik.high)).all())

@@ -5,8 +5,9 @@ compiled and saved with :meth:`mujoco.MjSpec.to_xml`, then :func:`pytorch_kinema
 from the world to the arm's ``gripper_*_center`` site, so its forward kinematics match MuJoCo's (the model
 puts every joint at its body origin and limits every joint, which pytorch-kinematics needs).
 
-:class:`YumiArmIK` runs damped-least-squares iterations on a batch of N targets at once, with joint-limit
-clamping, per-row convergence freezing and random restarts for the rows that did not converge.
+:class:`YumiArmIK` runs damped-least-squares iterations on a batch of N targets at once, with an active
+set for joints at their limits, adaptive damping, per-row convergence freezing and random restarts for
+the rows that did not converge.
 
 Example:
     >>> import torch
@@ -97,9 +98,12 @@ class YumiArmIK(nn.Module):
     """Batched damped-least-squares IK for one YuMi arm's gripper centre (pytorch-kinematics).
 
     ``forward(q0, target_pos, target_rot=None)`` iterates
-    ``dq = J^T (J J^T + damping^2 I)^-1 e`` (position error, plus ``rot_weight`` times the rotation error
-    when a target orientation is given), clamps to the joint limits, freezes rows whose errors are below
-    the tolerances, and restarts non-converged rows from random configurations ``restarts`` times.
+    ``dq = J^T (J J^T + lambda^2 I)^-1 e`` (position error, plus ``rot_weight`` times the rotation error
+    when a target orientation is given) with an active set for joints at their limits (a blocked joint
+    leaves the Jacobian and the others take over), keeps a step only where it lowers the error
+    (``lambda`` starts at ``damping``, halves after a kept step and grows 4x after a rejected one),
+    freezes rows whose errors are below the tolerances, and restarts non-converged rows from random
+    configurations ``restarts`` times.
     Parameters and buffers define the device and dtype (``ik.to("cuda")`` moves everything, the chain
     follows on the next call).
 
@@ -107,7 +111,7 @@ class YumiArmIK(nn.Module):
         arm: ``"l"`` or ``"r"``.
         iterations: DLS iterations per attempt.
         restarts: Extra attempts from random configurations for rows that did not converge.
-        damping: DLS damping.
+        damping: Initial DLS damping ``lambda`` (adapted per row).
         rot_weight: Rotation-error weight [m/rad].
         max_step: Clip of ``max |dq|`` per iteration [rad].
         pos_tol: Position tolerance [m] for convergence.
@@ -235,25 +239,56 @@ class YumiArmIK(nn.Module):
         w = self.rot_weight
         return torch.cat((jac[:, :3], w * jac[:, 3:]), dim=1), torch.cat((err, w * rot_err), dim=1), angle
 
+    def _solve_step(self, q: torch.Tensor, jac: torch.Tensor, err: torch.Tensor, lam: torch.Tensor) -> torch.Tensor:
+        """One damped-least-squares step with an active set of joints at their limits.
+
+        A joint that sits at a limit and that the step would push further out is removed from the
+        Jacobian and the step is solved again (up to three passes), so the other joints take over its
+        share instead of the clamp silently eating it.
+        """
+        free = torch.ones_like(q)
+        eye = torch.eye(jac.shape[1], dtype=q.dtype, device=q.device)
+        for _ in range(3):
+            jf = jac * free.unsqueeze(1)
+            sol = torch.linalg.solve(jf @ jf.transpose(1, 2) + lam.square() * eye, err.unsqueeze(-1))
+            dq = (jf.transpose(1, 2) @ sol).squeeze(-1)
+            blocked = ((q <= self.low + 1e-9) & (dq < 0)) | ((q >= self.high - 1e-9) & (dq > 0))
+            newly = blocked & (free > 0)
+            if not bool(newly.any()):
+                break
+            free = free * (~blocked).to(q.dtype)
+        scale = (dq.abs().amax(dim=-1, keepdim=True) / self.max_step).clamp(min=1.0)
+        return dq / scale
+
+    def _converged(self, err: torch.Tensor, angle: torch.Tensor, rotation: bool) -> torch.Tensor:
+        done = err[:, :3].norm(dim=-1) < self.pos_tol
+        return done & (angle < self.rot_tol) if rotation else done
+
     def _iterate(
         self, q: torch.Tensor, target_pos: torch.Tensor, target_rot: torch.Tensor | None
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
-        done = torch.zeros(q.shape[0], dtype=torch.bool, device=q.device)
-        for it in range(self.iterations + 1):
-            jac, err, angle = self._errors(q, target_pos, target_rot)
-            pos_err = err[:, :3].norm(dim=-1)
-            done = pos_err < self.pos_tol
-            if target_rot is not None:
-                done = done & (angle < self.rot_tol)
-            if it == self.iterations or bool(done.all()):
+        # Levenberg-Marquardt style: a step is kept only if it lowers the row's weighted error; the
+        # damping halves after an accepted step and grows 4x after a rejected one.
+        rotation = target_rot is not None
+        lam = torch.full((q.shape[0], 1, 1), self.damping, dtype=q.dtype, device=q.device)
+        jac, err, angle = self._errors(q, target_pos, target_rot)
+        cost = err.norm(dim=-1)
+        for _ in range(self.iterations):
+            done = self._converged(err, angle, rotation)
+            if bool(done.all()):
                 break
-            reg = self.damping**2 * torch.eye(jac.shape[1], dtype=q.dtype, device=q.device)
-            sol = torch.linalg.solve(jac @ jac.transpose(1, 2) + reg, err.unsqueeze(-1))
-            dq = (jac.transpose(1, 2) @ sol).squeeze(-1)
-            scale = (dq.abs().amax(dim=-1, keepdim=True) / self.max_step).clamp(min=1.0)
-            dq = torch.where(done.unsqueeze(-1), torch.zeros_like(dq), dq / scale)
-            q = torch.clamp(q + dq, self.low, self.high)
-        return q, done, pos_err, angle
+            dq = self._solve_step(q, jac, err, lam)
+            q_new = torch.clamp(q + dq, self.low, self.high)
+            jac_new, err_new, angle_new = self._errors(q_new, target_pos, target_rot)
+            cost_new = err_new.norm(dim=-1)
+            keep = (cost_new < cost) & ~done
+            q = torch.where(keep.unsqueeze(-1), q_new, q)
+            jac = torch.where(keep.view(-1, 1, 1), jac_new, jac)
+            err = torch.where(keep.unsqueeze(-1), err_new, err)
+            angle = torch.where(keep, angle_new, angle)
+            cost = torch.where(keep, cost_new, cost)
+            lam = torch.where(keep.view(-1, 1, 1), (0.5 * lam).clamp(min=1e-3), 4.0 * lam)
+        return q, self._converged(err, angle, rotation), err[:, :3].norm(dim=-1), angle
 
     @torch.no_grad()
     def forward(
