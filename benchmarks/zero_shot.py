@@ -34,6 +34,9 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=300)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--gain", type=float, default=None, help="tracking gain (default: the tracker's)")
+    parser.add_argument("--teacher-start", type=float, nargs=2, default=None, metavar=("LOW", "HIGH"),
+                        help="Fetch teacher start heights sampled per twin episode (robot_kwargs start_height)")
+    parser.add_argument("--name", default="zero_shot", help="results/<name>.json")
     args = parser.parse_args()
     tbc.limit_threads(1)
     from tbc.data import TwinConfig, generate_twins
@@ -41,10 +44,15 @@ def main() -> None:
     from tbc.pipeline import build_translator, fit_shared_space
 
     pair = f"{args.teacher.lower()}_to_{args.student.lower()}"
-    root = RUNS / pair
-    twins_dir = RUNS.parent / "twins" / pair  # made by benchmarks/twins.py; resumed or generated here
+    suffix, teacher_kwargs = "", {}
+    if args.teacher_start is not None:
+        suffix = f"_start{args.teacher_start[0]:g}-{args.teacher_start[1]:g}"
+        teacher_kwargs = {"robot_kwargs": {"start_height": list(args.teacher_start)}}
+    root = RUNS / (pair + suffix)
+    twins_dir = RUNS.parent / "twins" / (pair + suffix)  # made by benchmarks/twins.py; resumed or generated here
     twins = generate_twins(TwinConfig(f"tbc/{args.teacher}PickAndPlace-v0", f"tbc/{args.student}PickAndPlace-v0",
-                                      n_episodes=args.twins, seed=args.seed, workers=args.workers, chunk_size=50),
+                                      n_episodes=args.twins, seed=args.seed, workers=args.workers, chunk_size=50,
+                                      teacher_kwargs=teacher_kwargs),
                            twins_dir)
     cfg = SharedSpaceConfig(cycles=args.cycles, epochs_per_cycle=args.epochs, lr=args.lr, seed=args.seed)
     root.mkdir(parents=True, exist_ok=True)
@@ -65,9 +73,9 @@ def main() -> None:
         metrics[f"{pair}/{task.lower()}/success_any"] = zs["success_any"]
         metrics[f"{pair}/{task.lower()}/min_grip_object_distance"] = round(zs["min_grip_object_distance"], 4)
         print(task, zs, flush=True)
-    write_result("zero_shot", seeds=[args.seed], metrics=metrics,
+    write_result(args.name, seeds=[args.seed], metrics=metrics,
                  extra={"twins": args.twins, "shared_space": json.loads(json.dumps(dataclasses.asdict(cfg), default=str)),
-                        "tracking_gain": tr.tracker.gain,
+                        "tracking_gain": tr.tracker.gain, "teacher_kwargs": teacher_kwargs,
                         "history": json.loads(json.dumps(history, default=float)), "episodes": args.episodes})
 
 

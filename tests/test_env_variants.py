@@ -68,3 +68,24 @@ def test_render_rgb_array_offscreen():
     assert img.shape == (48, 64, 3) and img.dtype == np.uint8
     assert img.std() > 5  # not a blank frame
     env.close()
+
+
+def test_fetch_start_height_range_and_validation():
+    import gymnasium as gym
+    import numpy as np
+    import pytest
+
+    import tbc.envs  # noqa: F401
+    from tbc.envs.fetch import FetchRobot
+
+    low = gym.make("tbc/FetchPush-v0").reset(seed=0)[0]["observation"][2]
+    env = gym.make("tbc/FetchPickAndPlace-v0", robot_kwargs={"start_height": (0.0, 0.2)})
+    heights = np.array([env.reset(seed=s)[0]["observation"][2] - low for s in range(12)])
+    assert heights.min() > -0.01 and heights.max() < 0.21 and heights.std() > 0.03
+    again = env.reset(seed=3)[0]["observation"][2] - low
+    assert abs(again - heights[3]) < 1e-9  # the sampled start is part of the seeded reset
+    fixed = gym.make("tbc/FetchPickAndPlace-v0", robot_kwargs={"start_height": 0.0}).reset(seed=0)[0]
+    assert abs(fixed["observation"][2] - low) < 1e-6
+    for bad in (-0.1, (0.2, 0.1), (0.0, 0.5)):
+        with pytest.raises(ValueError, match="start_height"):
+            FetchRobot(start_height=bad)

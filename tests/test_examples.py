@@ -73,3 +73,26 @@ def test_shared_space_and_zero_shot_quick(tmp_path):
     out = _load("zero_shot").main(["--quick", "--model", str(tmp_path / "ae.pt"), "--out", str(tmp_path / "zs.json")])
     assert out["episodes"] == 5 and 0.0 <= out["success"] <= out["success_any"] <= 1.0
     assert json.loads((tmp_path / "zs.json").read_text()) == out
+
+
+def test_train_tbc_smoke_and_bad_args(tmp_path, capsys):
+    import pytest
+
+    model = tmp_path / "ae.pt"
+    _load("train_shared_space").main(["--quick", "--out", str(model)])
+    mod = _load("train_tbc")
+    args = ["--model", str(model), "--task", "PickAndPlace", "--demos", "1", "--frames", "200", "--out",
+            str(tmp_path / "t"), "--eval-every", "100", "--eval-episodes", "2", "--set", "batch_size=16",
+            "updates_per_cycle=2", "hidden=[16]", "episodes_per_cycle=1", "pretrain_updates=3", "demo_batch_size=8"]
+    res = mod.main(args)
+    assert res.frames == 200 and len(res.curve) == 3
+    from tbc.pipeline import DemoSet
+
+    saved = DemoSet.load(tmp_path / "t" / "demos.pt")
+    assert saved.episodes == 1 and res.curve[0][0] == saved.student_steps
+    with pytest.raises(SystemExit):
+        mod.main(["--model", str(tmp_path / "missing.pt")])
+    assert "does not exist" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        mod.main([*args[:2], "--set", "demo_batch_size=-1"])
+    assert "demo_batch_size" in capsys.readouterr().err

@@ -15,7 +15,7 @@ import multiprocessing as mp
 import os
 import shutil
 import tempfile
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -46,6 +46,10 @@ class TwinConfig:
         spec_from: Which env's task distribution specs are sampled from (``"student"`` or ``"teacher"``).
         teacher_noise: Std of action noise added to both teachers (dataset diversity).
         max_attempts: Give up after this many attempts (guards against a task nobody solves).
+        teacher_kwargs: Keyword arguments of the teacher env (``gym.make(teacher_id, **teacher_kwargs)``),
+            e.g. ``{"robot_kwargs": {"start_height": (0.0, 0.2)}}`` for Fetch start heights that cover
+            both the grasping and the pushing tasks' starts.
+        student_kwargs: Keyword arguments of the student env.
 
     Example:
         >>> from tbc.data import TwinConfig
@@ -62,6 +66,8 @@ class TwinConfig:
     spec_from: str = "student"
     teacher_noise: float = 0.0
     max_attempts: int | None = None
+    teacher_kwargs: dict[str, Any] = field(default_factory=dict)
+    student_kwargs: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         for name in ("n_episodes", "chunk_size", "workers"):
@@ -72,6 +78,9 @@ class TwinConfig:
             raise ValueError(f"TwinConfig.spec_from must be 'student' or 'teacher', got {self.spec_from!r}")
         if self.teacher_noise < 0:
             raise ValueError(f"TwinConfig.teacher_noise must be >= 0, got {self.teacher_noise!r}")
+        for name in ("teacher_kwargs", "student_kwargs"):
+            if not isinstance(getattr(self, name), dict):
+                raise TypeError(f"TwinConfig.{name} must be a dict, got {getattr(self, name)!r}")
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> TwinConfig:
@@ -126,10 +135,12 @@ def _generate_chunk(config: TwinConfig, chunk: int) -> tuple[TensorDict | None, 
     import tbc.envs  # noqa: F401
     from tbc.teachers import make_teacher
 
-    key = (config.teacher_id, config.student_id)
+    key = json.dumps([config.teacher_id, config.student_id, config.teacher_kwargs, config.student_kwargs],
+                     sort_keys=True, default=str)
     if key not in _ENV_CACHE:  # compiling a scene costs ~0.3 s: reuse envs across chunks in a process
         _ENV_CACHE.clear()
-        _ENV_CACHE[key] = {"teacher": gym.make(config.teacher_id), "student": gym.make(config.student_id)}
+        _ENV_CACHE[key] = {"teacher": gym.make(config.teacher_id, **config.teacher_kwargs),
+                           "student": gym.make(config.student_id, **config.student_kwargs)}
     envs = _ENV_CACHE[key]
     teachers = {k: make_teacher(e, noise=config.teacher_noise, seed=config.seed + chunk) for k, e in envs.items()}
     sampler = envs[config.spec_from].unwrapped
@@ -217,9 +228,12 @@ def generate_twins(config: TwinConfig, out_dir: str | Path, *, progress: bool = 
     cfg_file = root / "config.json"
     if cfg_file.exists():
         saved = json.loads(cfg_file.read_text())
-        # the number of workers does not change the content: any may resume a run
-        same = {k: v for k, v in saved.items() if k != "workers"} == {
-            k: v for k, v in asdict(config).items() if k != "workers"
+        # the number of workers does not change the content: any may resume a run; fields added after a
+        # dataset was written take their defaults
+        defaults = asdict(TwinConfig(config.teacher_id, config.student_id, config.n_episodes))
+        mine = json.loads(json.dumps(asdict(config)))
+        same = {k: v for k, v in {**defaults, **saved}.items() if k != "workers"} == {
+            k: v for k, v in mine.items() if k != "workers"
         }
         if not same:
             raise ValueError(f"{root} holds a twin dataset with a different config {saved}; use another folder")
@@ -295,8 +309,9 @@ def _write_meta(root: Path, config: TwinConfig) -> None:
         for k, v in json.loads((p / "counts.json").read_text()).items():
             counts[k] += v
     robots = {}
-    for role, env_id in (("teacher", config.teacher_id), ("student", config.student_id)):
-        u = gym.make(env_id).unwrapped
+    for role, env_id, kw in (("teacher", config.teacher_id, config.teacher_kwargs),
+                             ("student", config.student_id, config.student_kwargs)):
+        u = gym.make(env_id, **kw).unwrapped
         robots[role] = {"env_id": env_id, "robot": u.robot.name, "task": u.task.name,
                         "observation_dim": int(u.robot.observation_dim), "action_dim": int(u.robot.action_dim)}
     meta = {

@@ -37,6 +37,10 @@ class FetchRobot(Robot):
 
     Args:
         pos_scale: Metres of mocap displacement per unit action (gymnasium-robotics uses 0.05).
+        start_height: Height of the gripper's start above the pushing start [m]: ``None`` for the task's
+            default (0.2 for grasping tasks, 0 for Push, as gymnasium-robotics), a number, or a range
+            ``(low, high)`` sampled uniformly at every reset (the gripper is driven there after the object
+            is placed). A range makes one dataset cover the starts of several target tasks.
 
     Example:
         >>> import gymnasium as gym
@@ -55,18 +59,40 @@ class FetchRobot(Robot):
     observation_dim = 25
     max_episode_steps = 50
 
-    def __init__(self, pos_scale: float = 0.05) -> None:
+    def __init__(self, pos_scale: float = 0.05, start_height: float | tuple[float, float] | None = None) -> None:
         if not pos_scale > 0:
             raise ValueError(f"pos_scale must be > 0, got {pos_scale!r}")
         self.pos_scale = float(pos_scale)
+        self.start_range: tuple[float, float] | None = None
+        if start_height is not None:
+            lo, hi = (start_height, start_height) if isinstance(start_height, (int, float)) else tuple(start_height)
+            if isinstance(lo, bool) or not (0.0 <= float(lo) <= float(hi) <= 0.3):
+                raise ValueError(f"start_height must be a number or (low, high) with 0 <= low <= high <= 0.3, "
+                                 f"got {start_height!r}")
+            self.start_range = (float(lo), float(hi))
         self.block_gripper = False
-        self.gripper_extra_height = 0.2
+        self.gripper_extra_height = 0.2 if self.start_range is None else self.start_range[0]
         self._workspace: Workspace | None = None
 
     def configure(self, *, grasping: bool) -> None:
         """Push blocks the fingers and starts low; grasping tasks open the gripper and start 0.2 m up."""
         self.block_gripper = not grasping
-        self.gripper_extra_height = 0.2 if grasping else 0.0
+        if self.start_range is None:
+            self.gripper_extra_height = 0.2 if grasping else 0.0
+        else:
+            self.gripper_extra_height = self.start_range[0]
+
+    def on_reset(self, model: mujoco.MjModel, data: mujoco.MjData, task, rng: np.random.Generator) -> bool:
+        if self.start_range is None or self.start_range[0] == self.start_range[1]:
+            return False
+        lift = float(rng.uniform(*self.start_range)) - self.start_range[0]
+        data.mocap_pos[0] = self.initial_grip_pos + np.array([0.0, 0.0, lift]) + self._mocap_offset
+        for _ in range(10):
+            mujoco.mj_step(model, data, nstep=self.n_substeps)
+            if self.block_gripper:
+                data.qpos[self._finger_qpos] = 0.0
+        data.qvel[:] = 0.0
+        return True
 
     @property
     def workspace(self) -> Workspace:
@@ -105,6 +131,7 @@ class FetchRobot(Robot):
         for _ in range(10):
             mujoco.mj_step(model, data, nstep=self.n_substeps)
         self.initial_grip_pos = data.site_xpos[self._grip_site].copy()
+        self._mocap_offset = data.mocap_pos[0] - self.initial_grip_pos
         c = self.to_table(self.initial_grip_pos)
         self._workspace = Workspace(
             center=(float(c[0]), float(c[1])),

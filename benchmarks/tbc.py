@@ -1,0 +1,223 @@
+"""TBC vs DDPG + HER from scratch on the student's target task, same env, seeds and student step budget.
+
+Per target task: translated demos are generated once (teacher scripted policy -> CrossDecode -> tracker in
+the student's simulator; successful episodes kept, every student step spent counted), then for each seed a
+TBC run (``tbc.pipeline.tbc_config`` defaults + ``--set``) and a scratch run (``DDPGConfig`` defaults,
+``total_frames`` = TBC's online frames + the demos' steps) train side by side (``--jobs`` processes).
+Runs live in ``runs/tbc/<pair>/<task>/{tbc,scratch}/seed<k>`` and resume from their checkpoints; the
+result merges whatever exists (unfinished runs are flagged).
+
+Usage: python benchmarks/tbc.py --model runs/zero_shot/<pair>/ae.pt --task Push --seeds 0 --frames 150000
+Writes ``benchmarks/results/tbc.json`` (curves ``tbc/<env id>/seed<k>`` and ``scratch/<env id>/seed<k>``,
+x = student env steps including the demos'), ``tbc.png`` (success and closest gripper-object approach).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import multiprocessing as mp
+from pathlib import Path
+
+import numpy as np
+from _common import RESULTS, write_result
+
+RUNS = Path(__file__).resolve().parent.parent / "runs" / "tbc"
+
+
+def _task_root(teacher: str, student: str, task: str) -> Path:
+    return RUNS / f"{teacher.lower()}_to_{student.lower()}" / task
+
+
+def run_one(job: tuple) -> str:
+    kind, seed, teacher, student, task, model_path, frames, common, overrides = job
+    import tbc
+
+    tbc.limit_threads(1)
+    from tbc.models import PairedAutoencoder
+    from tbc.pipeline import DemoSet, build_translator
+    from tbc.pipeline.tbc_training import tbc_config, train_tbc
+    from tbc.training import DDPGConfig, train_ddpg
+
+    root = _task_root(teacher, student, task)
+    demos = DemoSet.load(root / "demos.pt")
+    student_id = f"tbc/{student}{task}-v0"
+    out = root / kind / f"seed{seed}"
+    if kind == "tbc":
+        cfg = tbc_config(student_id, total_frames=frames, seed=seed, **common, **overrides)
+        translator = None
+        if cfg.guide_cycles:
+            translator = build_translator(f"tbc/{teacher}{task}-v0", student_id, PairedAutoencoder.load(model_path))
+        train_tbc(cfg, demos, out, translator=translator, progress=False)
+    else:
+        cfg = DDPGConfig.from_dict({"env_id": student_id, "seed": seed,
+                                    "total_frames": frames + demos.student_steps, **common})
+        train_ddpg(cfg, out, progress=False)
+    return str(out)
+
+
+def steps_to(curve: list[list[float]], level: float) -> float | None:
+    return next((x for x, y in curve if y >= level), None)
+
+
+def _distance_curve(run: Path) -> list[list[float]]:
+    f = run / "ddpg" / "scalars" / "eval" / "min_grip_object_distance.csv"
+    if not f.exists():
+        return []
+    with f.open() as fh:
+        return [[float(a), float(b)] for a, b in csv.reader(fh)]
+
+
+def merge(teacher: str, student: str, tasks: list[str]) -> dict:
+    curves, dist, metrics, seeds, unfinished, demo_info = {}, {}, {}, set(), [], {}
+    previous = RESULTS / "tbc.json"
+    if previous.exists():  # keep other tasks' results
+        old = json.loads(previous.read_text())
+        curves.update(old.get("curves", {}))
+        dist.update(old.get("distance_curves", {}))
+        metrics.update(old.get("metrics", {}))
+        demo_info.update(old.get("demos", {}))
+        seeds.update(old.get("seeds", []))
+        unfinished = [u for u in old.get("unfinished", []) if not any(f"{student}{t}-" in u for t in tasks)]
+    for task in tasks:
+        root = _task_root(teacher, student, task)
+        env_id = f"tbc/{student}{task}-v0"
+        if (root / "demos.json").exists():
+            demo_info[env_id] = json.loads((root / "demos.json").read_text())
+        per_kind: dict[str, list] = {"tbc": [], "scratch": []}
+        for kind in per_kind:
+            for run in sorted((root / kind).glob("seed*")):
+                f = run / "curve.json"
+                if not f.exists():
+                    continue
+                data = json.loads(f.read_text())
+                seed = int(run.name[4:])
+                seeds.add(seed)
+                label = f"{kind}/{env_id}/seed{seed}"
+                curves[label] = data["curve"]
+                dist[label] = _distance_curve(run)
+                per_kind[kind].append((seed, data))
+                if not data.get("finished"):
+                    unfinished.append(label)
+                t = data["timings"]
+                if data["frames"]:
+                    metrics[f"minutes_per_100k/{kind}/{env_id}/seed{seed}"] = round(
+                        sum(t.values()) / data["frames"] * 1e5 / 60, 2)
+        for level in (0.5, 0.8, 0.9):
+            med = {}
+            for kind, runs in per_kind.items():
+                hits = [steps_to(d["curve"], level) for _, d in runs]
+                for (seed, _), h in zip(runs, hits, strict=True):
+                    if h is not None:
+                        metrics[f"steps_to_{level}/{kind}/{env_id}/seed{seed}"] = h
+                if runs and all(h is not None for h in hits):
+                    med[kind] = float(np.median(hits))
+                    metrics[f"steps_to_{level}/{kind}/{env_id}/median"] = med[kind]
+            if len(med) == 2:
+                metrics[f"ratio_steps_to_{level}/{env_id}"] = round(med["tbc"] / med["scratch"], 3)
+        for kind, runs in per_kind.items():
+            if runs:
+                metrics[f"final_success/{kind}/{env_id}/median"] = float(np.median([d["curve"][-1][1] for _, d in runs]))
+                metrics[f"best_success/{kind}/{env_id}/median"] = float(
+                    np.median([max(y for _, y in d["curve"]) for _, d in runs]))
+    write_result("tbc", seeds=sorted(seeds), metrics=metrics, curves=curves,
+                 extra={"distance_curves": dist, "demos": demo_info, "unfinished": unfinished})
+    _plot(curves, dist, RESULTS / "tbc.png")
+    return metrics
+
+
+def _plot(curves: dict, dist: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    envs = sorted({label.split("/", 1)[1].rsplit("/", 1)[0] for label in curves})
+    fig, axes = plt.subplots(2, max(1, len(envs)), figsize=(5.2 * max(1, len(envs)), 6.4), squeeze=False)
+    colours = {"tbc": "tab:blue", "scratch": "tab:orange"}
+    for col, env_id in enumerate(envs):
+        for label, curve in sorted(curves.items()):
+            kind, rest = label.split("/", 1)
+            if not rest.startswith(env_id + "/") or not curve:
+                continue
+            x, y = zip(*curve, strict=True)
+            axes[0, col].plot(x, y, color=colours[kind], alpha=0.8, label=f"{kind} {rest.rsplit('/', 1)[1]}")
+            if dist.get(label):
+                dx, dy = zip(*dist[label], strict=True)
+                axes[1, col].plot(dx, dy, color=colours[kind], alpha=0.8)
+        axes[0, col].set_title(env_id)
+        axes[0, col].set_ylabel("success (100 fixed episodes)")
+        axes[0, col].set_ylim(-0.02, 1.02)
+        axes[0, col].legend(fontsize=7)
+        axes[1, col].set_ylabel("closest gripper-object distance [m]")
+        axes[1, col].set_xlabel("student env steps (TBC: demo steps included)")
+        for ax in axes[:, col]:
+            ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def make_demos(teacher: str, student: str, task: str, model_path: Path, n: int, seed: int) -> None:
+    import tbc
+
+    tbc.limit_threads(1)
+    from tbc.models import PairedAutoencoder
+    from tbc.pipeline import build_translator, generate_demos
+
+    root = _task_root(teacher, student, task)
+    root.mkdir(parents=True, exist_ok=True)
+    if (root / "demos.pt").exists():
+        return
+    tr = build_translator(f"tbc/{teacher}{task}-v0", f"tbc/{student}{task}-v0", PairedAutoencoder.load(model_path))
+    demos = generate_demos(tr, n, seed=seed, max_attempts=20 * n)
+    demos.save(root / "demos.pt")
+    (root / "demos.json").write_text(json.dumps({"model": str(model_path), "episodes": demos.episodes,
+                                                 "attempts": demos.attempts, "student_steps": demos.student_steps,
+                                                 "zero_shot_success": demos.success_rate, "seed": seed}, indent=2))
+    print(f"{task}: {demos.episodes} demos from {demos.attempts} episodes ({demos.student_steps} steps)", flush=True)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--teacher", default="Fetch")
+    parser.add_argument("--student", default="YumiConstrained")
+    parser.add_argument("--tasks", nargs="+", default=["Push"])
+    parser.add_argument("--model", type=Path, required=False)
+    parser.add_argument("--demos", type=int, default=100)
+    parser.add_argument("--demo-seed", type=int, default=3_000_000)
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0])
+    parser.add_argument("--frames", type=int, default=150_000, help="TBC online frames (scratch gets + demo steps)")
+    parser.add_argument("--eval-every", type=int, default=10_000)
+    parser.add_argument("--eval-episodes", type=int, default=100)
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--kinds", nargs="+", default=["tbc", "scratch"], choices=["tbc", "scratch"])
+    parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="TBC config overrides (JSON values)")
+    parser.add_argument("--merge-only", action="store_true")
+    args = parser.parse_args()
+    if not args.merge_only:
+        if args.model is None or not args.model.exists():
+            parser.error(f"--model must name an existing shared-space model, got {args.model}")
+        overrides = {}
+        for item in args.set:
+            key, sep, value = item.partition("=")
+            if not sep:
+                parser.error(f"--set expects KEY=VALUE, got {item!r}")
+            overrides[key] = json.loads(value)
+        common = {"eval_every": args.eval_every, "eval_episodes": args.eval_episodes,
+                  "checkpoint_every": args.eval_every}
+        for task in args.tasks:
+            make_demos(args.teacher, args.student, task, args.model, args.demos, args.demo_seed)
+        jobs = [(kind, seed, args.teacher, args.student, task, str(args.model), args.frames, common, overrides)
+                for task in args.tasks for seed in args.seeds for kind in args.kinds]
+        with mp.get_context("spawn").Pool(min(args.jobs, len(jobs)), maxtasksperchild=1) as pool:
+            for out in pool.imap_unordered(run_one, jobs):
+                print("finished", out, flush=True)
+                merge(args.teacher, args.student, args.tasks)
+    metrics = merge(args.teacher, args.student, args.tasks)
+    print(json.dumps(metrics, indent=2))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,112 @@
+"""TBC training: DDPG + HER + behaviour cloning from translated demonstrations, with TBC's defaults.
+
+:func:`tbc_config` builds the :class:`~tbc.training.DDPGConfig` of a TBC run (a demo batch beside the agent
+batch, Q-filtered BC whose weight anneals linearly to zero, critic and BC pre-training on the demos) and
+:func:`train_tbc` runs it with a :class:`~tbc.pipeline.DemoSet`, counting the demos' student env steps
+on the curve's x axis, so TBC and learning from scratch are compared on the same student budget.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from tbc.pipeline.demos import DemoSet, make_demo_buffer
+from tbc.pipeline.transfer import Translator
+
+__all__ = ["tbc_config", "train_tbc"]
+
+
+def tbc_config(
+    env_id: str,
+    *,
+    total_frames: int,
+    seed: int = 0,
+    demo_batch_size: int = 64,
+    bc_coef: float = 1.0,
+    anneal_fraction: float = 0.5,
+    pretrain_updates: int = 1000,
+    guide_cycles: int = 0,
+    q_filter: bool = True,
+    **overrides: Any,
+):
+    """The :class:`~tbc.training.DDPGConfig` of a TBC run.
+
+    Args:
+        env_id: The student's target-task env id.
+        total_frames: Student env steps of online training (the demos' steps come on top).
+        seed: Run seed.
+        demo_batch_size: Demo rows added to every update's agent batch.
+        bc_coef: Initial BC weight.
+        anneal_fraction: Share of the run's updates over which the BC weight falls linearly to 0 (the thesis
+            kept it constant, which biased the policy to the demonstrated states).
+        pretrain_updates: Updates on demo batches alone before any interaction.
+        guide_cycles: Early cycles with one extra episode driven by the translated teacher.
+        q_filter: Clone a demo action only where the critic prefers it to the policy's.
+        **overrides: Any other :class:`~tbc.training.DDPGConfig` field.
+
+    Raises:
+        ValueError: If ``anneal_fraction`` is not in ``(0, 1]`` or a field is invalid.
+
+    Example:
+        >>> from tbc.pipeline.tbc_training import tbc_config
+        >>> cfg = tbc_config("tbc/YumiConstrainedPush-v0", total_frames=10_000)
+        >>> cfg.bc_schedule, cfg.bc_steps, cfg.demo_batch_size
+        ('linear', 2000, 64)
+    """
+    from tbc.training import DDPGConfig
+
+    if isinstance(anneal_fraction, bool) or not isinstance(anneal_fraction, (int, float)) \
+            or not 0 < anneal_fraction <= 1:
+        raise ValueError(f"anneal_fraction must be in (0, 1], got {anneal_fraction!r}")
+    base = DDPGConfig.from_dict({"env_id": env_id, "total_frames": total_frames, **overrides})
+    cycles = max(1, total_frames // (base.episodes_per_cycle * 50))
+    bc_steps = max(1, int(anneal_fraction * cycles * base.updates_per_cycle))
+    return DDPGConfig.from_dict({
+        **base.to_dict(), "seed": seed, "demo_batch_size": demo_batch_size, "bc_coef": bc_coef,
+        "bc_final": 0.0, "bc_schedule": "linear", "bc_steps": bc_steps, "pretrain_updates": pretrain_updates,
+        "guide_cycles": guide_cycles, "q_filter": q_filter, **overrides,
+    })
+
+
+def train_tbc(config, demos: DemoSet, out_dir: str | Path, *, translator: Translator | None = None,
+              progress: bool = True):
+    """Train the student with DDPG + HER + BC from ``demos`` (see :func:`tbc_config`).
+
+    Args:
+        config: A :class:`~tbc.training.DDPGConfig` with ``demo_batch_size > 0`` (e.g. from
+            :func:`tbc_config`).
+        demos: The translated demonstrations; their ``student_steps`` start the curve's x axis.
+        out_dir: Run folder (resumable, see :func:`~tbc.training.train_ddpg`).
+        translator: Needed when ``config.guide_cycles > 0``: its :meth:`~tbc.pipeline.Translator.run`
+            drives the guided episodes.
+        progress: Show a progress bar.
+
+    Returns:
+        The :class:`~tbc.training.TrainResult`.
+
+    Raises:
+        ValueError: If the config has no demo batch, or guided cycles without a translator.
+
+    Example:
+        >>> import tempfile, torch
+        >>> from tbc.models import PairedAutoencoder
+        >>> from tbc.pipeline import build_translator, generate_demos
+        >>> from tbc.pipeline.tbc_training import tbc_config, train_tbc
+        >>> ae = PairedAutoencoder(28, 28)
+        >>> _ = ae.fit_scalers(torch.randn(50, 28), torch.randn(50, 28))
+        >>> tr = build_translator("tbc/FetchPickAndPlace-v0", "tbc/FetchPickAndPlace-v0", ae)
+        >>> demos = generate_demos(tr, 1, max_attempts=200, progress=False)  # doctest: +SKIP
+        >>> cfg = tbc_config("tbc/FetchPickAndPlace-v0", total_frames=200, eval_every=100, eval_episodes=2)
+        >>> cfg.pretrain_updates
+        1000
+    """
+    from tbc.training import train_ddpg
+
+    if config.demo_batch_size < 1:
+        raise ValueError(f"a TBC run needs DDPGConfig.demo_batch_size > 0, got {config.demo_batch_size}")
+    if config.guide_cycles and translator is None:
+        raise ValueError("DDPGConfig.guide_cycles > 0 needs a translator")
+    buffer = make_demo_buffer(demos, batch_size=config.demo_batch_size, her_ratio=config.her_ratio)
+    return train_ddpg(config, out_dir, demo_buffer=buffer, demo_frames=demos.student_steps,
+                      guide=None if translator is None else translator.run, progress=progress)
