@@ -29,6 +29,8 @@ from tbc._version import __version__
 __all__ = ["TwinConfig", "TwinDataset", "generate_twins"]
 
 _FORMAT = "tbc-twins-1"
+_BACKENDS = ("pool", "collector", "ray")
+_RUNTIME_FIELDS = ("workers", "backend", "ray_address")  # how a dataset is made, not what it holds
 _ENV_CACHE: dict[tuple[str, str], dict[str, Any]] = {}
 
 
@@ -43,6 +45,13 @@ class TwinConfig:
         seed: Base seed; attempt ``k`` uses ``seed + k``.
         chunk_size: Attempts per committed chunk.
         workers: Worker processes (1 = in this process).
+        backend: How attempts are spread over the workers: ``"pool"`` (a process pool, the default; for
+            their speeds see ``benchmarks/twin_backends.py``), ``"collector"`` (TorchRL collectors:
+            one process, or a ``MultiSyncCollector`` for several workers) or ``"ray"`` (TorchRL's Ray
+            collector, ``workers`` Ray actors). The dataset is the same with every backend and worker
+            count; a run may be resumed with another.
+        ray_address: Ray cluster to join with ``backend="ray"`` (``None``: a local Ray instance, or the
+            one this process already started with ``ray.init``).
         spec_from: Which env's task distribution specs are sampled from (``"student"`` or ``"teacher"``).
         teacher_noise: Std of action noise added to both teachers (dataset diversity).
         max_attempts: Give up after this many attempts (guards against a task nobody solves).
@@ -68,6 +77,8 @@ class TwinConfig:
     max_attempts: int | None = None
     teacher_kwargs: dict[str, Any] = field(default_factory=dict)
     student_kwargs: dict[str, Any] = field(default_factory=dict)
+    backend: str = "pool"
+    ray_address: str | None = None
 
     def __post_init__(self) -> None:
         for name in ("n_episodes", "chunk_size", "workers"):
@@ -81,6 +92,11 @@ class TwinConfig:
         for name in ("teacher_kwargs", "student_kwargs"):
             if not isinstance(getattr(self, name), dict):
                 raise TypeError(f"TwinConfig.{name} must be a dict, got {getattr(self, name)!r}")
+        if self.backend not in _BACKENDS:
+            raise ValueError(f"TwinConfig.backend must be one of {_BACKENDS}, got {self.backend!r}")
+        if self.ray_address is not None and (self.backend != "ray" or not isinstance(self.ray_address, str)):
+            raise ValueError(f"TwinConfig.ray_address must be a str and needs backend='ray', got "
+                             f"{self.ray_address!r} with backend={self.backend!r}")
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> TwinConfig:
@@ -127,6 +143,38 @@ def _pad(arrays: list[np.ndarray], length: int) -> np.ndarray:
 
 def _generate_chunk(config: TwinConfig, chunk: int) -> tuple[TensorDict | None, dict[str, int]]:
     """Run the attempts of one chunk; returns the kept episodes and counts."""
+    envs, teachers, sampler = _chunk_setup(config, chunk)
+    kept: dict[str, list] = {"teacher": [], "student": []}
+    attempts_kept, counts = [], _new_counts()
+    start = chunk * config.chunk_size
+    for k in range(start, min(start + config.chunk_size, config.attempts_limit)):
+        outcome, eps = _attempt(config, envs, teachers, sampler, k)
+        _count(counts, outcome)
+        if outcome == "kept":
+            attempts_kept.append(k)
+            for role in envs:
+                kept[role].append(eps[role])
+    return _pack_chunk(attempts_kept, kept), counts
+
+
+_OUTCOMES = ("kept", "rejected_spec", "failed_teacher", "failed_student", "failed_both")
+
+
+def _new_counts() -> dict[str, int]:
+    return {"attempts": 0, "kept": 0, "rejected_spec": 0, "failed_teacher": 0, "failed_student": 0}
+
+
+def _count(counts: dict[str, int], outcome: str) -> None:
+    counts["attempts"] += 1
+    if outcome == "failed_both":
+        counts["failed_teacher"] += 1
+        counts["failed_student"] += 1
+    else:
+        counts[outcome] += 1
+
+
+def _chunk_setup(config: TwinConfig, chunk: int) -> tuple[dict[str, Any], dict[str, Any], Any]:
+    """The (cached) teacher and student envs, the chunk's teachers, and the env that samples specs."""
     from tbc.threads import limit_threads
 
     limit_threads(1)
@@ -143,35 +191,31 @@ def _generate_chunk(config: TwinConfig, chunk: int) -> tuple[TensorDict | None, 
                            "student": gym.make(config.student_id, **config.student_kwargs)}
     envs = _ENV_CACHE[key]
     teachers = {k: make_teacher(e, noise=config.teacher_noise, seed=config.seed + chunk) for k, e in envs.items()}
-    sampler = envs[config.spec_from].unwrapped
-    kept: dict[str, list] = {"teacher": [], "student": []}
-    attempts_kept, counts = [], {"attempts": 0, "kept": 0, "rejected_spec": 0, "failed_teacher": 0, "failed_student": 0}
-    start = chunk * config.chunk_size
-    for k in range(start, min(start + config.chunk_size, config.attempts_limit)):
-        counts["attempts"] += 1
-        rng = np.random.default_rng(config.seed + k)
-        spec = sampler.task.sample_spec(rng, sampler.robot)
-        try:
-            for e in envs.values():
-                e.unwrapped.task.validate_spec(spec, e.unwrapped.robot)
-        except ValueError:
-            counts["rejected_spec"] += 1
-            continue
-        for e in envs.values():  # seed each env deterministically (noise-free physics needs no rng, but be safe)
-            e.reset(seed=config.seed + k)
-        eps = {role: _run_episode(envs[role], teachers[role], spec) for role in envs}
-        ok_t, ok_s = eps["teacher"]["success"][-1] > 0, eps["student"]["success"][-1] > 0
-        if not ok_t:
-            counts["failed_teacher"] += 1
-        if not ok_s:
-            counts["failed_student"] += 1
-        if ok_t and ok_s:
-            counts["kept"] += 1
-            attempts_kept.append(k)
-            for role in envs:
-                kept[role].append(eps[role])
+    return envs, teachers, envs[config.spec_from].unwrapped
+
+
+def _attempt(config: TwinConfig, envs: dict[str, Any], teachers: dict[str, Any], sampler: Any,
+             k: int) -> tuple[str, dict[str, dict[str, np.ndarray]] | None]:
+    """Attempt ``k``: one of :data:`_OUTCOMES` and, unless the spec was rejected, both episodes."""
+    rng = np.random.default_rng(config.seed + k)
+    spec = sampler.task.sample_spec(rng, sampler.robot)
+    try:
+        for e in envs.values():
+            e.unwrapped.task.validate_spec(spec, e.unwrapped.robot)
+    except ValueError:
+        return "rejected_spec", None
+    for e in envs.values():  # seed each env deterministically (noise-free physics needs no rng, but be safe)
+        e.reset(seed=config.seed + k)
+    eps = {role: _run_episode(envs[role], teachers[role], spec) for role in envs}
+    ok_t, ok_s = eps["teacher"]["success"][-1] > 0, eps["student"]["success"][-1] > 0
+    outcome = "kept" if ok_t and ok_s else "failed_student" if ok_t else "failed_teacher" if ok_s else "failed_both"
+    return outcome, eps
+
+
+def _pack_chunk(attempts_kept: list[int], kept: dict[str, list[dict[str, np.ndarray]]]) -> TensorDict | None:
+    """The kept episodes of one chunk as a TensorDict ``[n_kept]`` (each role padded to its longest)."""
     if not attempts_kept:
-        return None, counts
+        return None
     parts = {}
     for role, eps in kept.items():
         lengths = np.array([len(e["observation"]) for e in eps])
@@ -181,8 +225,7 @@ def _generate_chunk(config: TwinConfig, chunk: int) -> tuple[TensorDict | None, 
             **{key: torch.as_tensor(_pad([e[key] for e in eps], t_max if key not in ("action", "success") else t_max - 1))
                for key in ("observation", "achieved_goal", "desired_goal", "action", "success", "phase")},
         }
-    td = TensorDict({"attempt": torch.as_tensor(attempts_kept), **parts}, batch_size=[len(attempts_kept)])
-    return td, counts
+    return TensorDict({"attempt": torch.as_tensor(attempts_kept), **parts}, batch_size=[len(attempts_kept)])
 
 
 def _chunk_dir(root: Path, chunk: int) -> Path:
@@ -232,8 +275,8 @@ def generate_twins(config: TwinConfig, out_dir: str | Path, *, progress: bool = 
         # dataset was written take their defaults
         defaults = asdict(TwinConfig(config.teacher_id, config.student_id, config.n_episodes))
         mine = json.loads(json.dumps(asdict(config)))
-        same = {k: v for k, v in {**defaults, **saved}.items() if k != "workers"} == {
-            k: v for k, v in mine.items() if k != "workers"
+        same = {k: v for k, v in {**defaults, **saved}.items() if k not in _RUNTIME_FIELDS} == {
+            k: v for k, v in mine.items() if k not in _RUNTIME_FIELDS
         }
         if not same:
             raise ValueError(f"{root} holds a twin dataset with a different config {saved}; use another folder")
@@ -255,8 +298,14 @@ def generate_twins(config: TwinConfig, out_dir: str | Path, *, progress: bool = 
 
     bar = tqdm(total=config.n_episodes, desc="twin episodes", disable=not progress, initial=min(kept_so_far(), config.n_episodes))
     next_chunk = 0
+    if config.backend != "pool":
+        try:
+            _generate_with_collector(config, root, done, kept_so_far, bar)
+        finally:
+            bar.close()
+        next_chunk = n_chunks_max  # the pool loop below has nothing left to do
     ctx = mp.get_context("spawn")
-    pool = ctx.Pool(config.workers) if config.workers > 1 else None
+    pool = ctx.Pool(config.workers) if config.workers > 1 and config.backend == "pool" else None
     try:
         while kept_so_far() < config.n_episodes and next_chunk < n_chunks_max:
             batch = []
@@ -290,6 +339,28 @@ def generate_twins(config: TwinConfig, out_dir: str | Path, *, progress: bool = 
         )
     _write_meta(root, config)
     return TwinDataset.load(root)
+
+
+def _generate_with_collector(config: TwinConfig, root: Path, done: set[int], kept_so_far: Any, bar: Any) -> None:
+    """Generate the missing chunks on TorchRL collectors (see :mod:`tbc.collectors.twin_env`)."""
+    from tbc.collectors.twin_env import collect_twin_chunks
+
+    if kept_so_far() >= config.n_episodes:
+        return
+    start = min(c for c in range(len(done) + 1) if c not in done)  # the first missing chunk
+    backend = "ray" if config.backend == "ray" else "single" if config.workers == 1 else "multisync"
+    chunks = collect_twin_chunks(config, start, backend=backend, ray_address=config.ray_address)
+    try:
+        for c, td, counts in chunks:
+            if c not in done:  # chunks after the first missing one may exist already (same content)
+                _commit_chunk(root, c, td, counts)
+                done.add(c)
+            bar.n = min(kept_so_far(), config.n_episodes)
+            bar.refresh()
+            if kept_so_far() >= config.n_episodes:
+                break
+    finally:
+        chunks.close()
 
 
 def _atomic_write(path: Path, text: str) -> None:

@@ -3,10 +3,15 @@
 from __future__ import annotations
 
 import dataclasses
+import re
 from dataclasses import dataclass, field, fields
 from typing import Any
 
+from tbc.collectors import BACKENDS as _BACKENDS
+
 __all__ = ["DDPGConfig"]
+
+_DEVICE = re.compile(r"auto|cpu|cuda(:\d+)?")
 
 
 @dataclass
@@ -44,6 +49,15 @@ class DDPGConfig:
         guide_cycles: For this many first cycles, one extra episode per cycle is driven by the translated
             teacher (``guide`` argument of :func:`~tbc.training.train_ddpg`); its steps count as frames.
         make_kwargs: Extra keyword arguments for the env.
+        device: Learner device (networks, optimisers, replay storage, losses): ``"auto"`` (CUDA when
+            available, else CPU), ``"cpu"``, ``"cuda"`` or ``"cuda:N"``. Collection always runs on CPU.
+        collector: Collection backend of :func:`tbc.collectors.make_collector`: ``"single"`` (one env in
+            this process), ``"multisync"`` (local worker processes) or ``"ray"`` (Ray actors).
+        num_workers: Collector workers (1 for ``"single"``); ``episodes_per_cycle`` must be a multiple,
+            so that every worker collects whole episodes.
+        ray_address: Ray cluster to join with ``collector="ray"`` (``"auto"`` on a cluster node,
+            ``"ray://head:10001"`` for Ray Client); ``None`` starts a local Ray instance unless this
+            process already called ``ray.init``.
 
     Example:
         >>> from tbc.training import DDPGConfig
@@ -85,6 +99,10 @@ class DDPGConfig:
     pretrain_updates: int = 0
     guide_cycles: int = 0
     make_kwargs: dict[str, Any] = field(default_factory=dict)
+    device: str = "auto"
+    collector: str = "single"
+    num_workers: int = 1
+    ray_address: str | None = None
 
     def __post_init__(self) -> None:
         self.hidden = tuple(self.hidden)
@@ -115,6 +133,21 @@ class DDPGConfig:
             raise ValueError(f"DDPGConfig.batch_size ({self.batch_size}) must not exceed buffer_size ({self.buffer_size})")
         if self.bc_schedule not in ("constant", "linear", "exponential"):
             raise ValueError(f"DDPGConfig.bc_schedule must be 'constant', 'linear' or 'exponential', got {self.bc_schedule!r}")
+        if not _DEVICE.fullmatch(self.device):
+            raise ValueError(f"DDPGConfig.device must be 'auto', 'cpu', 'cuda' or 'cuda:N', got {self.device!r}")
+        if self.collector not in _BACKENDS:
+            raise ValueError(f"DDPGConfig.collector must be one of {_BACKENDS}, got {self.collector!r}")
+        if self.num_workers < 1:
+            raise ValueError(f"DDPGConfig.num_workers must be >= 1, got {self.num_workers!r}")
+        if self.collector == "single" and self.num_workers != 1:
+            raise ValueError(f"DDPGConfig.collector 'single' runs one worker, got num_workers={self.num_workers}; "
+                             "use collector='multisync' or 'ray'")
+        if self.episodes_per_cycle % self.num_workers:
+            raise ValueError(f"DDPGConfig.episodes_per_cycle ({self.episodes_per_cycle}) must be a multiple of "
+                             f"num_workers ({self.num_workers}): each worker collects whole episodes")
+        if self.ray_address is not None and (self.collector != "ray" or not isinstance(self.ray_address, str)):
+            raise ValueError(f"DDPGConfig.ray_address must be a str and needs collector='ray', got "
+                             f"{self.ray_address!r} with collector={self.collector!r}")
         import gymnasium as gym
 
         import tbc.envs  # noqa: F401  (registration)

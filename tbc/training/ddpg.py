@@ -6,6 +6,11 @@ the normalisers, run ``updates_per_cycle`` updates of :class:`~tbc.objectives.DD
 ``SoftUpdate`` of the targets. Every ``eval_every`` frames the deterministic actor is evaluated on fixed
 seeds. Checkpoints hold networks, targets, normalisers, optimisers, replay buffers, RNG states and the
 curve, written atomically, so a killed run resumes exactly.
+
+Collection runs on CPU through :func:`tbc.collectors.make_collector` (``config.collector``: one process,
+local worker processes or Ray actors, ``config.num_workers`` of them); the learner (networks, optimisers,
+replay storage, losses) runs on ``config.device`` and pushes its weights to the collector after every
+update phase with TorchRL's weight-sync schemes.
 """
 
 from __future__ import annotations
@@ -64,16 +69,29 @@ def _atomic_save(obj: Any, path: Path) -> None:
 
 
 def _rng_state() -> dict[str, Any]:
-    return {"torch": torch.get_rng_state(), "numpy": np.random.get_state(), "python": random.getstate()}
+    state = {"torch": torch.get_rng_state(), "numpy": np.random.get_state(), "python": random.getstate()}
+    if torch.cuda.is_available() and torch.cuda.is_initialized():  # a learner on CUDA draws from its RNG too
+        state["cuda"] = torch.cuda.get_rng_state_all()
+    return state
 
 
 def _set_rng_state(state: dict[str, Any]) -> None:
-    torch.set_rng_state(state["torch"])
+    torch.set_rng_state(state["torch"].cpu())
     np.random.set_state(state["numpy"])
     random.setstate(state["python"])
+    if "cuda" in state and torch.cuda.is_available():
+        torch.cuda.set_rng_state_all([s.cpu() for s in state["cuda"]])
 
 
-def _build(cfg: DDPGConfig, env):
+def _same_config(saved: dict[str, Any], cfg: DDPGConfig) -> bool:
+    """Whether a saved config dict is ``cfg`` (fields added since it was saved take their defaults)."""
+    try:
+        return DDPGConfig.from_dict(saved).to_dict() == cfg.to_dict()
+    except (TypeError, ValueError):
+        return False
+
+
+def _build(cfg: DDPGConfig, env, device: torch.device | None = None):
     from torchrl.objectives import SoftUpdate
 
     from tbc.modules import make_ddpg_actor_critic
@@ -85,7 +103,11 @@ def _build(cfg: DDPGConfig, env):
     act_dim = env.action_spec.shape[-1]
     ac = make_ddpg_actor_critic(obs_dim, goal_dim, act_dim, hidden=cfg.hidden,
                                 noise_sigma=cfg.noise_sigma, random_eps=cfg.random_eps)
-    buffer = make_her_buffer(env.reward_fn, cfg.buffer_size, cfg.batch_size, her_ratio=cfg.her_ratio)
+    device = torch.device("cpu") if device is None else device
+    ac.actor.to(device)  # the learner's networks (and their shared normalisers) live on the learner device
+    ac.critic.to(device)
+    buffer = make_her_buffer(env.reward_fn, cfg.buffer_size, cfg.batch_size, her_ratio=cfg.her_ratio,
+                             device=device)
     schedule = BCWeightSchedule(cfg.bc_coef, cfg.bc_final if cfg.bc_schedule != "constant" else cfg.bc_coef,
                                 kind=cfg.bc_schedule, num_steps=cfg.bc_steps) if cfg.bc_schedule != "exponential" \
         else BCWeightSchedule(cfg.bc_coef, cfg.bc_final, kind="exponential", num_steps=cfg.bc_steps)
@@ -132,10 +154,16 @@ def train_ddpg(
         ...
         ValueError: unknown env id 'tbc/FetchReachless-v0'; ...
     """
-    from torchrl.collectors import Collector
     from torchrl.envs.utils import ExplorationType
     from torchrl.record.loggers.csv import CSVLogger
 
+    from tbc.collectors import (
+        EnvFactory,
+        collection_policy,
+        make_collector,
+        resolve_device,
+        sync_policy_weights,
+    )
     from tbc.envs import make_env
     from tbc.replay import EpisodeWriter, sample_with_demos
 
@@ -144,11 +172,12 @@ def train_ddpg(
         raise ValueError("DDPGConfig.demo_batch_size > 0 or pretrain_updates > 0 needs a demo_buffer")
     if cfg.guide_cycles and guide is None:
         raise ValueError("DDPGConfig.guide_cycles > 0 needs a guide")
+    device = resolve_device(cfg.device)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     ckpt_path = out / "checkpoint.pt"
     cfg_path = out / "config.json"
-    if cfg_path.exists() and json.loads(cfg_path.read_text()) != cfg.to_dict():
+    if cfg_path.exists() and not _same_config(json.loads(cfg_path.read_text()), cfg):
         raise ValueError(f"{out} holds a run with a different config; use another out_dir")
     cfg_path.write_text(json.dumps(cfg.to_dict(), indent=2))
 
@@ -158,7 +187,8 @@ def train_ddpg(
     env = make_env(cfg.env_id, **cfg.make_kwargs)
     steps_per_episode = int(env.transform[-1].max_steps)
     frames_per_cycle = cfg.episodes_per_cycle * steps_per_episode
-    ac, buffer, loss, updater, optim_actor, optim_critic = _build(cfg, env)
+    ac, buffer, loss, updater, optim_actor, optim_critic = _build(cfg, env, device)
+    # rows = workers, each holding whole episodes; Ray actors' trajectory ids collide, so group by row
     writer = EpisodeWriter(buffer, traj_key=None)
 
     def save() -> None:
@@ -167,9 +197,12 @@ def train_ddpg(
                       "cycle": cycle, "curve": curve, "timings": timings, "next_eval": next_eval,
                       "rng": _rng_state()}, ckpt_path)
 
-    collector = Collector(lambda: make_env(cfg.env_id, **cfg.make_kwargs), ac.exploration_policy,
-                          frames_per_batch=frames_per_cycle, total_frames=-1, reset_at_each_iter=True,
-                          exploration_type=ExplorationType.RANDOM, auto_register_policy_transforms=False)
+    collect_policy = collection_policy(ac.exploration_policy, device)  # collection runs on CPU
+    collector = make_collector(
+        EnvFactory(cfg.env_id, threads=None if cfg.collector == "single" else 1, **cfg.make_kwargs),
+        collect_policy, frames_per_batch=frames_per_cycle, total_frames=-1, backend=cfg.collector,
+        num_workers=cfg.num_workers, ray_address=cfg.ray_address, reset_at_each_iter=True,
+        exploration_type=ExplorationType.RANDOM, auto_register_policy_transforms=False)
     # seed (or restore) the RNGs only after the collector exists: building it draws random numbers
     torch.manual_seed(cfg.seed)
     np.random.seed(cfg.seed)
@@ -178,10 +211,10 @@ def train_ddpg(
     timings = {"collect": 0.0, "update": 0.0, "evaluate": 0.0}
     if ckpt_path.exists():
         try:
-            state = torch.load(ckpt_path, weights_only=False)
+            state = torch.load(ckpt_path, weights_only=False, map_location=device)
         except Exception as err:  # noqa: BLE001 - name the file
             raise ValueError(f"{ckpt_path}: unreadable checkpoint ({err})") from err
-        if state.get("config") != cfg.to_dict():
+        if not _same_config(state.get("config") or {}, cfg):
             raise ValueError(f"{ckpt_path}: checkpoint of a different config")
         loss.load_state_dict(state["loss"])
         optim_actor.load_state_dict(state["optim_actor"])
@@ -194,8 +227,8 @@ def train_ddpg(
     if frames == 0 and cycle == 0 and cfg.pretrain_updates:
         ac.update_normalizers(demo_buffer[:])  # statistics of the demonstrated states
         for _ in range(cfg.pretrain_updates):
-            sample = demo_buffer.sample()
-            sample.set("is_demo", torch.ones(sample.shape, dtype=torch.bool))
+            sample = demo_buffer.sample().to(device)
+            sample.set("is_demo", torch.ones(sample.shape, dtype=torch.bool, device=sample.device))
             _update(loss, optim_actor, optim_critic, sample)
         updater.step()
 
@@ -204,6 +237,7 @@ def train_ddpg(
 
     eval_env = gym.make(cfg.env_id, **cfg.make_kwargs)
     bar = tqdm(total=cfg.total_frames, initial=frames, desc=f"DDPG {cfg.env_id}", disable=not progress, unit="step")
+    sync_policy_weights(collector, ac.exploration_policy, collect_policy)  # restored / pretrained weights
     it = iter(collector)
     next_ckpt = (frames // cfg.checkpoint_every + 1) * cfg.checkpoint_every if cfg.checkpoint_every else None
     try:
@@ -236,12 +270,14 @@ def train_ddpg(
             t0 = time.perf_counter()
             stats = None
             for _ in range(cfg.updates_per_cycle):
-                if cfg.demo_batch_size:
-                    sample = sample_with_demos(buffer, demo_buffer, cfg.batch_size, cfg.demo_batch_size)
+                if cfg.demo_batch_size:  # the demo buffer may sit on another device than the learner
+                    sample = torch.cat([sample_with_demos(buffer, demo_buffer, cfg.batch_size, 0),
+                                        sample_with_demos(buffer, demo_buffer, 0, cfg.demo_batch_size).to(device)], 0)
                 else:
                     sample = buffer.sample()
                 stats = _update(loss, optim_actor, optim_critic, sample)
             updater.step()
+            sync_policy_weights(collector, ac.exploration_policy, collect_policy)
             timings["update"] += time.perf_counter() - t0
             frames += batch.numel() + guided
             cycle += 1
@@ -260,7 +296,8 @@ def train_ddpg(
     (out / "curve.json").write_text(json.dumps({"curve": curve, "timings": timings, "frames": frames,
                                                 "finished": True}, indent=2))
     _plot_curve(curve, out / "curve.png", title=cfg.env_id)
-    return TrainResult(curve=curve, frames=frames, timings=timings, actor=ac.actor, out_dir=out)
+    return TrainResult(curve=curve, frames=frames, timings=timings, actor=ac.actor, out_dir=out,
+                       extra={"device": str(device), "collector": cfg.collector, "num_workers": cfg.num_workers})
 
 
 def _update(loss, optim_actor, optim_critic, sample):

@@ -18,6 +18,8 @@ def evaluate_policy(policy: Any, env_id: str, *, episodes: int = 100, seed: int 
     """Run ``episodes`` deterministic episodes on seeds ``seed .. seed + episodes - 1``.
 
     Success is ``info["is_success"]`` at the last step of each episode (the thesis' and HER's measure).
+    A policy on CUDA is fed on its own device (read from its parameters) and its actions come back to
+    the CPU env.
 
     Args:
         policy: A TensorDict module reading ``observation``/``desired_goal`` and writing ``action``
@@ -50,6 +52,8 @@ def evaluate_policy(policy: Any, env_id: str, *, episodes: int = 100, seed: int 
     robot = env.unwrapped.robot
     wins, dists, min_grip = [], [], []
     scripted = hasattr(policy, "act") and hasattr(policy, "step_batch")
+    params = None if scripted or not hasattr(policy, "parameters") else next(iter(policy.parameters()), None)
+    device = None if params is None or params.device.type == "cpu" else params.device
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         for ep in range(episodes):
             obs, _ = env.reset(seed=seed + ep)
@@ -59,7 +63,9 @@ def evaluate_policy(policy: Any, env_id: str, *, episodes: int = 100, seed: int 
                     action = policy.act(obs, first=first)
                 else:
                     td = TensorDict({k: torch.as_tensor(v).unsqueeze(0) for k, v in obs.items()}, [1])
-                    action = policy(td)["action"][0].numpy()
+                    if device is not None:
+                        td = td.to(device)
+                    action = policy(td)["action"][0].cpu().numpy()
                 obs, _, term, trunc, info = env.step(action)
                 closest = min(closest, float(np.linalg.norm(robot.grip_pos(env.unwrapped.data) - obs["achieved_goal"])))
                 first, done = False, term or trunc

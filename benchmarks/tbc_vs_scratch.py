@@ -7,7 +7,7 @@ TBC run (``tbc.pipeline.tbc_config`` defaults + ``--set``) and a scratch run (``
 Runs live in ``runs/tbc/<pair>/<task>/{tbc,scratch}/seed<k>`` and resume from their checkpoints; the
 result merges whatever exists (unfinished runs are flagged).
 
-Usage: python benchmarks/tbc.py --model runs/zero_shot/<pair>/ae.pt --task Push --seeds 0 --frames 150000
+Usage: python benchmarks/tbc_vs_scratch.py --model runs/zero_shot/<pair>/ae.pt --task Push --seeds 0 --frames 150000
 Writes ``benchmarks/results/tbc.json`` (curves ``tbc/<env id>/seed<k>`` and ``scratch/<env id>/seed<k>``,
 x = student env steps including the demos'), ``tbc.png`` (success and closest gripper-object approach).
 """
@@ -31,7 +31,7 @@ def _task_root(teacher: str, student: str, task: str) -> Path:
 
 
 def run_one(job: tuple) -> str:
-    kind, seed, teacher, student, task, model_path, frames, common, overrides = job
+    kind, seed, teacher, student, task, model_path, frames, scratch_frames, common, overrides = job
     import tbc
 
     tbc.limit_threads(1)
@@ -41,18 +41,19 @@ def run_one(job: tuple) -> str:
     from tbc.training import DDPGConfig, train_ddpg
 
     root = _task_root(teacher, student, task)
-    demos = DemoSet.load(root / "demos.pt")
     student_id = f"tbc/{student}{task}-v0"
     out = root / kind / f"seed{seed}"
     if kind == "tbc":
+        demos = DemoSet.load(root / "demos.pt")
         cfg = tbc_config(student_id, total_frames=frames, seed=seed, **common, **overrides)
         translator = None
         if cfg.guide_cycles:
             translator = build_translator(f"tbc/{teacher}{task}-v0", student_id, PairedAutoencoder.load(model_path))
         train_tbc(cfg, demos, out, translator=translator, progress=False)
     else:
-        cfg = DDPGConfig.from_dict({"env_id": student_id, "seed": seed,
-                                    "total_frames": frames + demos.student_steps, **common})
+        if scratch_frames is None:
+            scratch_frames = frames + DemoSet.load(root / "demos.pt").student_steps
+        cfg = DDPGConfig.from_dict({"env_id": student_id, "seed": seed, "total_frames": scratch_frames, **common})
         train_ddpg(cfg, out, progress=False)
     return str(out)
 
@@ -189,6 +190,8 @@ def main() -> None:
     parser.add_argument("--demo-seed", type=int, default=3_000_000)
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
     parser.add_argument("--frames", type=int, default=150_000, help="TBC online frames (scratch gets + demo steps)")
+    parser.add_argument("--scratch-frames", type=int, default=None,
+                        help="scratch budget (default: TBC's online frames + the demos' student steps)")
     parser.add_argument("--eval-every", type=int, default=10_000)
     parser.add_argument("--eval-episodes", type=int, default=100)
     parser.add_argument("--jobs", type=int, default=2)
@@ -197,7 +200,7 @@ def main() -> None:
     parser.add_argument("--merge-only", action="store_true")
     args = parser.parse_args()
     if not args.merge_only:
-        if args.model is None or not args.model.exists():
+        if "tbc" in args.kinds and (args.model is None or not args.model.exists()):
             parser.error(f"--model must name an existing shared-space model, got {args.model}")
         overrides = {}
         for item in args.set:
@@ -207,10 +210,10 @@ def main() -> None:
             overrides[key] = json.loads(value)
         common = {"eval_every": args.eval_every, "eval_episodes": args.eval_episodes,
                   "checkpoint_every": args.eval_every}
-        for task in args.tasks:
+        for task in args.tasks if "tbc" in args.kinds else []:
             make_demos(args.teacher, args.student, task, args.model, args.demos, args.demo_seed)
-        jobs = [(kind, seed, args.teacher, args.student, task, str(args.model), args.frames, common, overrides)
-                for task in args.tasks for seed in args.seeds for kind in args.kinds]
+        jobs = [(kind, seed, args.teacher, args.student, task, str(args.model), args.frames, args.scratch_frames, common,
+                 overrides) for task in args.tasks for seed in args.seeds for kind in args.kinds]
         with mp.get_context("spawn").Pool(min(args.jobs, len(jobs)), maxtasksperchild=1) as pool:
             for out in pool.imap_unordered(run_one, jobs):
                 print("finished", out, flush=True)
