@@ -160,24 +160,31 @@ def _plot(curves: dict, dist: dict, path: Path) -> None:
     plt.close(fig)
 
 
-def make_demos(teacher: str, student: str, task: str, model_path: Path, n: int, seed: int) -> None:
+def make_demos(teacher: str, student: str, task: str, model_path: Path, attempts: int, seed: int, keep: str) -> None:
     import tbc
 
     tbc.limit_threads(1)
     from tbc.models import PairedAutoencoder
-    from tbc.pipeline import build_translator, generate_demos
+    from tbc.pipeline import build_translator
+    from tbc.pipeline.tbc_training import collect_translated_demos
 
     root = _task_root(teacher, student, task)
     root.mkdir(parents=True, exist_ok=True)
     if (root / "demos.pt").exists():
         return
     tr = build_translator(f"tbc/{teacher}{task}-v0", f"tbc/{student}{task}-v0", PairedAutoencoder.load(model_path))
-    demos = generate_demos(tr, n, seed=seed, max_attempts=20 * n)
+    demos = collect_translated_demos(tr, attempts, seed=seed, keep=keep)
     demos.save(root / "demos.pt")
-    (root / "demos.json").write_text(json.dumps({"model": str(model_path), "episodes": demos.episodes,
-                                                 "attempts": demos.attempts, "student_steps": demos.student_steps,
-                                                 "zero_shot_success": demos.success_rate, "seed": seed}, indent=2))
-    print(f"{task}: {demos.episodes} demos from {demos.attempts} episodes ({demos.student_steps} steps)", flush=True)
+    td = demos.transitions
+    ends = td["next", "done"].squeeze(-1).nonzero().squeeze(-1)
+    reward_last = td["next", "reward"].squeeze(-1)[ends]
+    n_success = int((reward_last == 0).sum())
+    (root / "demos.json").write_text(json.dumps({
+        "model": str(model_path), "keep": keep, "attempts": demos.attempts, "episodes": demos.episodes,
+        "successful_episodes": n_success, "student_steps": demos.student_steps, "seed": seed,
+        "zero_shot_success": n_success / demos.attempts if keep != "success" else demos.success_rate}, indent=2))
+    print(f"{task}: kept {demos.episodes} of {demos.attempts} translated episodes ({n_success} successful, "
+          f"{demos.student_steps} student steps)", flush=True)
 
 
 def main() -> None:
@@ -186,7 +193,9 @@ def main() -> None:
     parser.add_argument("--student", default="YumiConstrained")
     parser.add_argument("--tasks", nargs="+", default=["Push"])
     parser.add_argument("--model", type=Path, required=False)
-    parser.add_argument("--demos", type=int, default=100)
+    parser.add_argument("--demo-attempts", type=int, default=200, help="translated episodes run for demos")
+    parser.add_argument("--keep", default="moved", choices=["success", "moved", "all"],
+                        help="which translated episodes become demos (see collect_translated_demos)")
     parser.add_argument("--demo-seed", type=int, default=3_000_000)
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
     parser.add_argument("--frames", type=int, default=150_000, help="TBC online frames (scratch gets + demo steps)")
@@ -211,7 +220,7 @@ def main() -> None:
         common = {"eval_every": args.eval_every, "eval_episodes": args.eval_episodes,
                   "checkpoint_every": args.eval_every}
         for task in args.tasks if "tbc" in args.kinds else []:
-            make_demos(args.teacher, args.student, task, args.model, args.demos, args.demo_seed)
+            make_demos(args.teacher, args.student, task, args.model, args.demo_attempts, args.demo_seed, args.keep)
         jobs = [(kind, seed, args.teacher, args.student, task, str(args.model), args.frames, args.scratch_frames, common,
                  overrides) for task in args.tasks for seed in args.seeds for kind in args.kinds]
         with mp.get_context("spawn").Pool(min(args.jobs, len(jobs)), maxtasksperchild=1) as pool:

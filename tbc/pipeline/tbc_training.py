@@ -14,7 +14,65 @@ from typing import Any
 from tbc.pipeline.demos import DemoSet, make_demo_buffer
 from tbc.pipeline.transfer import Translator
 
-__all__ = ["tbc_config", "train_tbc"]
+__all__ = ["collect_translated_demos", "tbc_config", "train_tbc"]
+
+KEEP_RULES = ("success", "moved", "all")
+
+
+def collect_translated_demos(translator: Translator, attempts: int, *, seed: int = 0, keep: str = "success",
+                             min_object_move: float = 0.02, progress: bool = True) -> DemoSet:
+    """Run ``attempts`` translated episodes and keep the ones that pass ``keep``.
+
+    Unlike :func:`~tbc.pipeline.generate_demos` (run until N successes), the budget here is fixed in
+    attempts, so the demos' student-step cost is known in advance.
+
+    Args:
+        translator: The teacher -> student translator.
+        attempts: Translated episodes to run (seeds ``seed, seed + 1, ...``).
+        seed: First episode seed.
+        keep: ``"success"`` (success at the last step), ``"moved"`` (the object moved at least
+            ``min_object_move``: with HER relabelling such an episode demonstrates reaching the goals it
+            did reach, even where it missed the desired one) or ``"all"``.
+        min_object_move: Displacement threshold of ``keep="moved"`` [m].
+        progress: Show a tqdm bar.
+
+    Returns:
+        A :class:`~tbc.pipeline.DemoSet` whose ``student_steps`` counts every attempt.
+
+    Raises:
+        ValueError: On a bad ``attempts`` or ``keep``.
+        RuntimeError: If no episode passes.
+
+    Example:
+        >>> import torch
+        >>> from tbc.models import PairedAutoencoder
+        >>> from tbc.pipeline import build_translator
+        >>> from tbc.pipeline.tbc_training import collect_translated_demos
+        >>> ae = PairedAutoencoder(28, 28)
+        >>> _ = ae.fit_scalers(torch.randn(50, 28), torch.randn(50, 28))
+        >>> tr = build_translator("tbc/FetchPickAndPlace-v0", "tbc/FetchPickAndPlaceSphere-v0", ae)
+        >>> demos = collect_translated_demos(tr, 2, keep="all", progress=False)
+        >>> demos.episodes, demos.attempts, demos.student_steps
+        (2, 2, 100)
+    """
+    import torch
+    from tqdm import tqdm
+
+    if isinstance(attempts, bool) or not isinstance(attempts, int) or attempts < 1:
+        raise ValueError(f"attempts must be a positive int, got {attempts!r}")
+    if keep not in KEEP_RULES:
+        raise ValueError(f"keep must be one of {KEEP_RULES}, got {keep!r}")
+    kept, steps = [], 0
+    for k in tqdm(range(attempts), desc=f"translated demos ({keep})", disable=not progress):
+        ep = translator.run(seed + k)
+        steps += ep.steps
+        start = ep.transitions["achieved_goal"][0]
+        moved = float((ep.transitions["next", "achieved_goal"] - start).norm(dim=-1).max())
+        if keep == "all" or (keep == "success" and ep.success) or (keep == "moved" and moved >= min_object_move):
+            kept.append(ep.transitions)
+    if not kept:
+        raise RuntimeError(f"none of {attempts} translated episodes passed keep={keep!r} ({steps} student steps spent)")
+    return DemoSet(torch.cat(kept), len(kept), attempts, steps)
 
 
 def tbc_config(
