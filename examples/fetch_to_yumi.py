@@ -21,11 +21,11 @@ import tbc
 
 PRESETS = {
     "smoke": {"twins": 20, "cycles": 1, "epochs": 30, "lr": 1e-3, "demos": 1, "frames": 200, "eval_every": 100,
-              "eval_episodes": 2, "zero_shot_episodes": 2},
+              "eval_episodes": 2, "zero_shot_episodes": 2, "pretrain": 20},
     "quick": {"twins": 60, "cycles": 2, "epochs": 30, "lr": 1e-3, "demos": 5, "frames": 3_000, "eval_every": 1_500,
-              "eval_episodes": 10, "zero_shot_episodes": 10},
+              "eval_episodes": 10, "zero_shot_episodes": 10, "pretrain": 200},
     "full": {"twins": 5_000, "cycles": 12, "epochs": 80, "lr": 1e-4, "demos": 100, "frames": 1_000_000,
-             "eval_every": 20_000, "eval_episodes": 100, "zero_shot_episodes": 300},
+             "eval_every": 20_000, "eval_episodes": 100, "zero_shot_episodes": 300, "pretrain": 1000},
 }
 
 
@@ -43,7 +43,7 @@ def main(argv: list[str] | None = None) -> dict:
     from tbc.data import TwinConfig, generate_twins
     from tbc.envs import ENV_IDS
     from tbc.models import PairedAutoencoder, SharedSpaceConfig
-    from tbc.pipeline import DemoSet, build_translator, fit_shared_space, generate_demos, make_demo_buffer
+    from tbc.pipeline import DemoSet, build_translator, fit_shared_space, generate_demos, tbc_config, train_tbc
     from tbc.training import DDPGConfig, train_ddpg
 
     p = PRESETS[args.preset or ("quick" if args.quick else "full")]
@@ -88,17 +88,15 @@ def main(argv: list[str] | None = None) -> dict:
         demos.save(demo_path)
     print(f"      {demos.episodes} demos from {demos.attempts} episodes ({demos.student_steps} student steps)")
 
-    common = {"env_id": ids["target_student"], "seed": args.seed, "eval_every": p["eval_every"],
-              "eval_episodes": p["eval_episodes"], "checkpoint_every": p["eval_every"]}
-    print("[5/6] TBC (DDPG + HER + BC from the translated demos)")
-    tbc_cfg = DDPGConfig.from_dict({**common, "total_frames": p["frames"], "demo_batch_size": 128,
-                                    "bc_coef": 1.0, "bc_final": 0.0, "bc_schedule": "linear",
-                                    "bc_steps": max(1, p["frames"] // 100 * 40)})
-    tbc_run = train_ddpg(tbc_cfg, out / "tbc", demo_buffer=make_demo_buffer(demos, batch_size=128),
-                         demo_frames=demos.student_steps)
+    common = {"seed": args.seed, "eval_every": p["eval_every"], "eval_episodes": p["eval_episodes"],
+              "checkpoint_every": p["eval_every"]}
+    print("[5/6] TBC (DDPG + HER + annealed, Q-filtered BC from the translated demos)")
+    tbc_cfg = tbc_config(ids["target_student"], total_frames=p["frames"], demo_batch_size=128,
+                         pretrain_updates=p["pretrain"], **common)
+    tbc_run = train_tbc(tbc_cfg, demos, out / "tbc")
     print("[6/6] DDPG + HER from scratch on the same env and seed")
-    scratch = train_ddpg(DDPGConfig.from_dict({**common, "total_frames": p["frames"] + demos.student_steps}),
-                         out / "scratch")
+    scratch = train_ddpg(DDPGConfig.from_dict({"env_id": ids["target_student"], **common,
+                                               "total_frames": p["frames"] + demos.student_steps}), out / "scratch")
     summary = {"ids": ids, "twins": len(twins), "twin_rejection_rate": twins.meta["rejection_rate"],
                "zero_shot": zero_shot, "demos": {"episodes": demos.episodes, "attempts": demos.attempts,
                                                  "student_steps": demos.student_steps},
