@@ -31,7 +31,7 @@ def _task_root(teacher: str, student: str, task: str) -> Path:
 
 
 def run_one(job: tuple) -> str:
-    kind, seed, teacher, student, task, model_path, frames, scratch_frames, common, overrides = job
+    kind, seed, teacher, student, task, model_path, frames, scratch_frames, common, overrides, variant = job
     import tbc
 
     tbc.limit_threads(1)
@@ -42,7 +42,7 @@ def run_one(job: tuple) -> str:
 
     root = _task_root(teacher, student, task)
     student_id = f"tbc/{student}{task}-v0"
-    out = root / kind / f"seed{seed}"
+    out = root / (kind if variant is None or kind != "tbc" else f"tbc_{variant}") / f"seed{seed}"
     if kind == "tbc":
         demos = DemoSet.load(root / "demos.pt")
         cfg = tbc_config(student_id, total_frames=frames, seed=seed, **common, **overrides)
@@ -86,7 +86,7 @@ def merge(teacher: str, student: str, tasks: list[str]) -> dict:
         env_id = f"tbc/{student}{task}-v0"
         if (root / "demos.json").exists():
             demo_info[env_id] = json.loads((root / "demos.json").read_text())
-        per_kind: dict[str, list] = {"tbc": [], "scratch": []}
+        per_kind: dict[str, list] = {p.name: [] for p in sorted(root.glob("*")) if p.is_dir()}
         for kind in per_kind:
             for run in sorted((root / kind).glob("seed*")):
                 f = run / "curve.json"
@@ -115,8 +115,10 @@ def merge(teacher: str, student: str, tasks: list[str]) -> dict:
                 if runs and all(h is not None for h in hits):
                     med[kind] = float(np.median(hits))
                     metrics[f"steps_to_{level}/{kind}/{env_id}/median"] = med[kind]
-            if len(med) == 2:
-                metrics[f"ratio_steps_to_{level}/{env_id}"] = round(med["tbc"] / med["scratch"], 3)
+            for kind in med:
+                if kind != "scratch" and "scratch" in med:
+                    name = "" if kind == "tbc" else f"{kind}/"
+                    metrics[f"ratio_steps_to_{level}/{name}{env_id}"] = round(med[kind] / med["scratch"], 3)
         for kind, runs in per_kind.items():
             if runs:
                 metrics[f"final_success/{kind}/{env_id}/median"] = float(np.median([d["curve"][-1][1] for _, d in runs]))
@@ -136,7 +138,9 @@ def _plot(curves: dict, dist: dict, path: Path) -> None:
 
     envs = sorted({label.split("/", 1)[1].rsplit("/", 1)[0] for label in curves})
     fig, axes = plt.subplots(2, max(1, len(envs)), figsize=(5.2 * max(1, len(envs)), 6.4), squeeze=False)
-    colours = {"tbc": "tab:blue", "scratch": "tab:orange"}
+    palette = ["tab:blue", "tab:green", "tab:red", "tab:purple", "tab:brown"]
+    kinds = sorted({label.split("/", 1)[0] for label in curves} - {"scratch"})
+    colours = {"scratch": "tab:orange", **{k: palette[i % len(palette)] for i, k in enumerate(kinds)}}
     for col, env_id in enumerate(envs):
         for label, curve in sorted(curves.items()):
             kind, rest = label.split("/", 1)
@@ -206,6 +210,7 @@ def main() -> None:
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--kinds", nargs="+", default=["tbc", "scratch"], choices=["tbc", "scratch"])
     parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="TBC config overrides (JSON values)")
+    parser.add_argument("--variant", default=None, help="ablation name: TBC runs go to tbc_<variant>/")
     parser.add_argument("--merge-only", action="store_true")
     args = parser.parse_args()
     if not args.merge_only:
@@ -222,7 +227,7 @@ def main() -> None:
         for task in args.tasks if "tbc" in args.kinds else []:
             make_demos(args.teacher, args.student, task, args.model, args.demo_attempts, args.demo_seed, args.keep)
         jobs = [(kind, seed, args.teacher, args.student, task, str(args.model), args.frames, args.scratch_frames, common,
-                 overrides) for task in args.tasks for seed in args.seeds for kind in args.kinds]
+                 overrides, args.variant) for task in args.tasks for seed in args.seeds for kind in args.kinds]
         with mp.get_context("spawn").Pool(min(args.jobs, len(jobs)), maxtasksperchild=1) as pool:
             for out in pool.imap_unordered(run_one, jobs):
                 print("finished", out, flush=True)
