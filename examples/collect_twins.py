@@ -32,12 +32,19 @@ def main(argv: list[str] | None = None) -> dict:
     args = parser.parse_args(argv)
     tbc.limit_threads(1)
     from tbc.data import TwinConfig, generate_twins
+    from tbc.envs import ENV_IDS
 
+    # everything is checked before the first episode runs
+    for flag, env_id in (("--teacher", args.teacher), ("--student", args.student)):
+        if env_id not in ENV_IDS:
+            parser.error(f"{flag}: unknown env id {env_id!r}; valid: {list(ENV_IDS)}")
+    if args.seed < 0:
+        parser.error(f"--seed must be >= 0, got {args.seed}")
     try:
         cfg = TwinConfig(args.teacher, args.student, n_episodes=args.episodes, seed=args.seed,
                          chunk_size=args.chunk_size, workers=args.workers, spec_from=args.spec_from,
                          teacher_noise=args.noise)
-    except ValueError as err:
+    except (TypeError, ValueError) as err:
         parser.error(str(err))
     t0 = time.perf_counter()
     ds = generate_twins(cfg, args.out)

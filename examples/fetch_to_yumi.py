@@ -43,7 +43,14 @@ def main(argv: list[str] | None = None) -> dict:
     from tbc.data import TwinConfig, generate_twins
     from tbc.envs import ENV_IDS
     from tbc.models import PairedAutoencoder, SharedSpaceConfig
-    from tbc.pipeline import DemoSet, build_translator, fit_shared_space, generate_demos, tbc_config, train_tbc
+    from tbc.pipeline import (
+        DemoSet,
+        build_translator,
+        fit_shared_space,
+        generate_demos,
+        tbc_config,
+        train_tbc,
+    )
     from tbc.training import DDPGConfig, train_ddpg
 
     p = PRESETS[args.preset or ("quick" if args.quick else "full")]

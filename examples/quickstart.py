@@ -30,7 +30,14 @@ def main(argv: list[str] | None = None) -> dict:
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error(f"--episodes must be >= 1, got {args.episodes}")
+    if args.seed < 0:
+        parser.error(f"--seed must be >= 0, got {args.seed}")
     tbc.limit_threads(1)
+    from tbc.envs import ENV_IDS
+
+    for flag, env_id in (("--teacher", args.teacher), ("--student", args.student)):
+        if env_id not in ENV_IDS:
+            parser.error(f"{flag}: unknown env id {env_id!r}; valid: {list(ENV_IDS)}")
     os.environ.setdefault("MUJOCO_GL", "osmesa")
 
     import gymnasium as gym

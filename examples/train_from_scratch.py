@@ -36,7 +36,12 @@ def main(argv: list[str] | None = None):
         key, sep, value = item.partition("=")
         if not sep:
             parser.error(f"--set expects KEY=VALUE, got {item!r}")
-        overrides[key] = json.loads(value)
+        try:
+            overrides[key] = json.loads(value)
+        except json.JSONDecodeError:
+            parser.error(f"--set {key}: value must be JSON, got {value!r}")
+    if args.seed < 0:
+        parser.error(f"--seed must be >= 0, got {args.seed}")
     try:
         cfg = DDPGConfig.from_dict({"env_id": args.env, "seed": args.seed, "total_frames": args.frames,
                                     "eval_every": args.eval_every, "eval_episodes": args.eval_episodes,

@@ -5,12 +5,15 @@ Usage:
     python examples/train_shared_space.py --quick --out runs/shared_space_quick.pt   # makes a small dataset first
 
 Writes the model (atomically, with scalers and both robots' layouts) and ``<out>.history.json`` (losses and
-validation scores per cycle).
+validation scores per cycle). The config (``--cycles``, ``--epochs``, ``--lr``, ``--set KEY=VALUE`` for any
+other :class:`~tbc.models.SharedSpaceConfig` field) is validated before anything runs; ``<out>.ckpt`` holds a
+per-cycle checkpoint, so re-running the same command after a crash resumes.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
 
 import tbc
@@ -25,6 +28,8 @@ def main(argv: list[str] | None = None):
     parser.add_argument("--lr", type=float, default=1e-4)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--quick", action="store_true", help="generate 30 Fetch->YuMi twins; 2 cycles x 10 epochs")
+    parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
+                        help="other SharedSpaceConfig fields, values as JSON (e.g. hidden=[64,64] latent_dim=12)")
     args = parser.parse_args(argv)
     tbc.limit_threads(1)
     from tbc.data import TwinConfig, TwinDataset, generate_twins
@@ -33,15 +38,33 @@ def main(argv: list[str] | None = None):
 
     if args.quick:
         args.cycles, args.epochs, args.lr = 2, 10, 1e-3
+    elif args.twins is None:
+        parser.error("--twins is required (or use --quick)")
+    # the whole config is checked before any twin episode or epoch runs
+    overrides = {}
+    for item in args.set:
+        key, sep, value = item.partition("=")
+        if not sep:
+            parser.error(f"--set expects KEY=VALUE, got {item!r}")
+        try:
+            overrides[key] = json.loads(value)
+        except json.JSONDecodeError:
+            parser.error(f"--set {key}: value must be JSON, got {value!r}")
+    try:
+        cfg = SharedSpaceConfig.from_dict({"cycles": args.cycles, "epochs_per_cycle": args.epochs, "lr": args.lr,
+                                           "seed": args.seed, **overrides})
+    except (TypeError, ValueError) as err:
+        parser.error(str(err))
+    if args.quick:
         twins_dir = args.twins or args.out.parent / "quick_twins"
         ds = generate_twins(TwinConfig("tbc/FetchPickAndPlace-v0", "tbc/YumiConstrainedPickAndPlace-v0",
                                        n_episodes=30, chunk_size=30, seed=args.seed), twins_dir)
-    elif args.twins is None:
-        parser.error("--twins is required (or use --quick)")
     else:
-        ds = TwinDataset.load(args.twins)
+        try:
+            ds = TwinDataset.load(args.twins)
+        except (FileNotFoundError, ValueError) as err:
+            parser.error(f"--twins: {err}")
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    cfg = SharedSpaceConfig(cycles=args.cycles, epochs_per_cycle=args.epochs, lr=args.lr, seed=args.seed)
     res = fit_shared_space(ds, cfg, out_path=args.out)
     print(f"best cycle {res.best_cycle} (score {res.best_score:.4f}); model in {args.out}")
     return res

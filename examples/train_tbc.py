@@ -46,7 +46,7 @@ def main(argv: list[str] | None = None):
             parser.error(f"--set expects KEY=VALUE, got {item!r}")
         overrides[key] = json.loads(value)
     tbc.limit_threads(1)
-    from tbc.envs import ENV_IDS
+    from tbc.envs import ENV_IDS, REGISTRY
     from tbc.models import PairedAutoencoder
     from tbc.pipeline import DemoSet, build_translator, generate_demos
     from tbc.pipeline.tbc_training import tbc_config, train_tbc
@@ -60,7 +60,14 @@ def main(argv: list[str] | None = None):
                          eval_episodes=args.eval_episodes, checkpoint_every=args.eval_every, **overrides)
     except (TypeError, ValueError) as err:
         parser.error(str(err))
-    translator = build_translator(teacher_id, student_id, PairedAutoencoder.load(args.model))
+    try:  # a corrupt or foreign model file, or one of another robot pair, stops here
+        model = PairedAutoencoder.load(args.model)
+        if model.layout and "robot_a" in model.layout:
+            model.check_layout({"robot_a": REGISTRY[teacher_id].robot, "robot_b": REGISTRY[student_id].robot},
+                               source=str(args.model))
+    except (FileNotFoundError, ValueError) as err:
+        parser.error(f"--model: {err}")
+    translator = build_translator(teacher_id, student_id, model)
     args.out.mkdir(parents=True, exist_ok=True)
     demo_path = args.out / "demos.pt"
     if demo_path.exists():

@@ -28,12 +28,33 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--quick", action="store_true", help="5 episodes")
     args = parser.parse_args(argv)
+    if args.episodes < 1:
+        parser.error(f"--episodes must be >= 1, got {args.episodes}")
+    if args.gain is not None and not args.gain > 0:
+        parser.error(f"--gain must be > 0, got {args.gain}")
+    if args.seed < 0:
+        parser.error(f"--seed must be >= 0, got {args.seed}")
     tbc.limit_threads(1)
+    from tbc.envs import ENV_IDS, REGISTRY
     from tbc.models import PairedAutoencoder
     from tbc.pipeline import build_translator
 
-    model = PairedAutoencoder.load(args.model)
-    tr = build_translator(f"tbc/{args.teacher}{args.task}-v0", f"tbc/{args.student}{args.task}-v0", model, gain=args.gain)
+    teacher_id, student_id = f"tbc/{args.teacher}{args.task}-v0", f"tbc/{args.student}{args.task}-v0"
+    for env_id in (teacher_id, student_id):
+        if env_id not in ENV_IDS:
+            parser.error(f"unknown env id {env_id!r} (from --teacher/--student/--task); valid: {list(ENV_IDS)}")
+    try:  # a missing, corrupt or foreign model file, or one of another robot pair, stops here
+        model = PairedAutoencoder.load(args.model)
+        if model.layout and "robot_a" in model.layout:
+            model.check_layout({"robot_a": REGISTRY[teacher_id].robot, "robot_b": REGISTRY[student_id].robot},
+                               source=str(args.model))
+        tr = build_translator(teacher_id, student_id, model, gain=args.gain)
+    except (FileNotFoundError, ValueError) as err:
+        parser.error(f"--model: {err}")
+    n_a = tr.teacher_env.unwrapped.robot.observation_dim + 3
+    n_b = tr.student_env.unwrapped.robot.observation_dim + 3
+    if (model.n_a, model.n_b) != (n_a, n_b):
+        parser.error(f"--model: {args.model} maps {model.n_a} -> {model.n_b} features, the envs need {n_a} -> {n_b}")
     n = 5 if args.quick else args.episodes
     result = {"task": args.task, "episodes": n, **tr.zero_shot(range(args.seed, args.seed + n))}
     print(json.dumps(result))

@@ -171,6 +171,14 @@ class EpisodeHERReplayBuffer(HERReplayBuffer):
         torch.Size([4, 1])
     """
 
+    def _storage_cache_key(self, storage: Any) -> tuple:
+        # torchrl 0.15 keys its episode-end cache on the storage's raw ``_last_cursor``, a tensor after
+        # ``extend``: once the storage is full two keys are compared element-wise and ``sample`` raises.
+        # The writer's count of written rows changes with every write and is a plain int.
+        count = getattr(self._writer, "_write_count", None)
+        count = int(count) if count is not None else int(torch.as_tensor(storage._last_cursor).max())
+        return (len(storage), count, bool(getattr(storage, "_is_full", False)))
+
     def _get_episode_range(
         self, idx: torch.Tensor, episode_ends: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:

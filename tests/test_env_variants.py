@@ -75,7 +75,6 @@ def test_fetch_start_height_range_and_validation():
     import numpy as np
     import pytest
 
-    import tbc.envs  # noqa: F401
     from tbc.envs.fetch import FetchRobot
 
     low = gym.make("tbc/FetchPush-v0").reset(seed=0)[0]["observation"][2]

@@ -10,7 +10,9 @@ uninterrupted run.
 
 from __future__ import annotations
 
+import hashlib
 import json
+import math
 import multiprocessing as mp
 import os
 import shutil
@@ -85,6 +87,25 @@ class TwinConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"TwinConfig.{name} must be a positive int, got {v!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ValueError(f"TwinConfig.seed must be an int >= 0, got {self.seed!r}")
+        if isinstance(self.teacher_noise, bool) or not isinstance(self.teacher_noise, (int, float)) \
+                or not math.isfinite(self.teacher_noise):
+            raise TypeError(f"TwinConfig.teacher_noise must be a finite number, got {self.teacher_noise!r}")
+        if self.max_attempts is not None and (
+            isinstance(self.max_attempts, bool) or not isinstance(self.max_attempts, int)
+            or self.max_attempts < self.n_episodes
+        ):
+            raise ValueError(f"TwinConfig.max_attempts must be None or an int >= n_episodes ({self.n_episodes}), "
+                             f"got {self.max_attempts!r}")
+        import gymnasium as gym
+
+        import tbc.envs  # noqa: F401  (registration)
+
+        for name in ("teacher_id", "student_id"):
+            value = getattr(self, name)
+            if not isinstance(value, str) or value not in gym.registry:
+                raise ValueError(f"TwinConfig.{name}: unknown env id {value!r}; valid tbc ids: {list(tbc.envs.ENV_IDS)}")
         if self.spec_from not in ("student", "teacher"):
             raise ValueError(f"TwinConfig.spec_from must be 'student' or 'teacher', got {self.spec_from!r}")
         if self.teacher_noise < 0:
@@ -237,8 +258,30 @@ def _commit_chunk(root: Path, chunk: int, td: TensorDict | None, counts: dict[st
     tmp = Path(tempfile.mkdtemp(prefix=f".tmp_chunk_{chunk:05d}_", dir=root / "chunks"))
     if td is not None:
         td.memmap(prefix=tmp / "data")
+        (tmp / "checksums.json").write_text(json.dumps(_file_digests(tmp / "data"), indent=0))
     (tmp / "counts.json").write_text(json.dumps(counts))
     os.replace(tmp, final)
+
+
+def _file_digests(folder: Path) -> dict[str, str]:
+    """SHA-256 of every file under ``folder`` (memmap files carry no checksum of their own)."""
+    return {str(f.relative_to(folder)): hashlib.sha256(f.read_bytes()).hexdigest()
+            for f in sorted(folder.rglob("*")) if f.is_file()}
+
+
+def _verify_chunk(chunk_dir: Path) -> None:
+    sums_file = chunk_dir / "checksums.json"
+    if not sums_file.exists():  # chunks written before checksums existed are loaded unchecked
+        return
+    try:
+        want = json.loads(sums_file.read_text())
+    except json.JSONDecodeError as err:
+        raise ValueError(f"{sums_file}: corrupt checksum file ({err})") from err
+    got = _file_digests(chunk_dir / "data")
+    for rel, digest in want.items():
+        if got.get(rel) != digest:
+            what = "missing" if rel not in got else "checksum mismatch (truncated or corrupted)"
+            raise ValueError(f"{chunk_dir / 'data' / rel}: {what}")
 
 
 def _chunk_worker(args: tuple[TwinConfig, int]) -> tuple[int, TensorDict | None, dict[str, int]]:
@@ -428,6 +471,9 @@ class TwinDataset:
             raise ValueError(f"{meta_file}: corrupt metadata ({err})") from err
         if meta.get("format") != _FORMAT:
             raise ValueError(f"{meta_file}: format {meta.get('format')!r}, expected {_FORMAT!r}")
+        missing = [k for k in ("config", "robots", "counts") if k not in meta]
+        if missing:
+            raise ValueError(f"{meta_file}: incomplete metadata, missing {missing}")
         for role, env in (("teacher", teacher_env), ("student", student_env)):
             if env is None:
                 continue
@@ -441,6 +487,7 @@ class TwinDataset:
         parts = []
         for p in sorted((root / "chunks").glob("chunk_*")):
             if (p / "data").exists():
+                _verify_chunk(p)
                 try:
                     parts.append(TensorDict.load_memmap(p / "data"))
                 except Exception as err:  # noqa: BLE001 - report which file is bad

@@ -130,19 +130,26 @@ class ManipulationEnv(GoalEnv):
         mujoco.mj_forward(self.model, self.data)
         if self.robot.on_reset(self.model, self.data, self.task, self.np_random):
             mujoco.mj_forward(self.model, self.data)
-        self._warnings = self._warning_count()
+        self._clear_warnings()
         obs = self._get_obs()
         self._last_obs = obs
         return obs, self._info(obs, unstable=False)
 
     def step(self, action: np.ndarray):
-        """One env step; raises ``ValueError`` for a wrongly shaped or non-finite action (others are clipped)."""
+        """One env step.
+
+        Actions are clipped to [-1, 1]. A wrongly shaped or non-finite (NaN/inf) action raises
+        ``ValueError`` before the simulation is touched. When MuJoCo detects an unstable state (bad
+        qpos/qvel/qacc) during the step, the step returns the last stable observation with
+        ``info["sim_unstable"]`` True and ``truncated`` True: the episode is over, call :meth:`reset`.
+        """
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (self.robot.action_dim,):
             raise ValueError(f"action must have shape ({self.robot.action_dim},), got {a.shape}")
         if not np.all(np.isfinite(a)):
             raise ValueError(f"action must be finite (no NaN/inf), got {a.tolist()}")
         a = np.clip(a, -1.0, 1.0)
+        self._clear_warnings()
         self.robot.apply_action(self.model, self.data, a)
         mujoco.mj_step(self.model, self.data, nstep=self.robot.n_substeps)
         self.robot.after_step(self.model, self.data)
@@ -197,11 +204,15 @@ class ManipulationEnv(GoalEnv):
             info["button_pressed"] = np.array(bool(self.task.pressed))
         return info
 
+    def _clear_warnings(self) -> None:
+        # MuJoCo's auto-reset after a bad qpos/qvel/qacc zeroes the counters and then sets them to 1, so a
+        # counter compared with its value before the step misses every instability after the first:
+        # clear them before each step and test for > 0 after it.
+        for w in _UNSTABLE_WARNINGS:
+            self.data.warning[w].number = 0
+
     def _warning_count(self) -> int:
         return int(sum(self.data.warning[w].number for w in _UNSTABLE_WARNINGS))
 
     def _unstable(self) -> bool:
-        count = self._warning_count()
-        bad = count != self._warnings or not np.isfinite(self.data.qacc).all()
-        self._warnings = count
-        return bool(bad)
+        return bool(self._warning_count() > 0 or not np.isfinite(self.data.qacc).all())

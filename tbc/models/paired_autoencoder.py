@@ -42,6 +42,7 @@ from torch import nn
 from torchrl.modules import MLP
 
 from tbc._version import __version__
+from tbc.models.safe_io import digest
 
 __all__ = ["ACTIVATIONS", "PairedAutoencoder", "PairedLoss", "Standardizer", "normalize_layout"]
 
@@ -378,6 +379,9 @@ class PairedAutoencoder(nn.Module):
     def save(self, path: str | os.PathLike) -> Path:
         """Write config, layout, scalers and weights to ``path`` atomically (temp file + ``os.replace``).
 
+        The file also holds the tbc version, a format version and a SHA-256 of config and weights that
+        :meth:`load` verifies. A failed save leaves an existing file at ``path`` untouched.
+
         Returns:
             The path written.
 
@@ -399,6 +403,7 @@ class PairedAutoencoder(nn.Module):
             "config": self.config,
             "state_dict": {k: v.detach().cpu().clone() for k, v in self.state_dict().items()},
         }
+        payload["sha256"] = digest({"config": payload["config"], "state_dict": payload["state_dict"]})
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
         try:
@@ -431,9 +436,9 @@ class PairedAutoencoder(nn.Module):
 
         Raises:
             FileNotFoundError: If ``path`` does not exist.
-            ValueError: If the file is truncated, corrupt, not a tbc paired-autoencoder file, of a newer
-                format, or its layout does not match ``expected_layout`` (the message names the file
-                and the mismatch).
+            ValueError: If the file is truncated, corrupt (unreadable, or its content does not match the
+                checksum written with it), not a tbc paired-autoencoder file, of a newer format, or its
+                layout does not match ``expected_layout`` (the message names the file and the mismatch).
 
         Example:
             >>> import tempfile, os
@@ -473,6 +478,16 @@ class PairedAutoencoder(nn.Module):
             model.load_state_dict(payload["state_dict"], strict=True)
         except (KeyError, TypeError, ValueError, RuntimeError) as e:
             raise ValueError(f"{path}: inconsistent paired-autoencoder file: {type(e).__name__}: {e}") from e
+        if "sha256" in payload:  # structure first (more specific); files written before checksums have none
+            try:
+                actual = digest({"config": payload.get("config"), "state_dict": payload.get("state_dict")})
+            except TypeError as e:
+                raise ValueError(f"{path}: inconsistent paired-autoencoder file: {e}") from e
+            if actual != payload["sha256"]:
+                raise ValueError(
+                    f"{path}: checksum mismatch: the weights or config differ from what was written "
+                    f"(corrupt file; stored sha256 {str(payload['sha256'])[:12]}..., content {actual[:12]}...)"
+                )
         model.to(map_location)
         if expected_layout is not None:
             model.check_layout(expected_layout, source=str(path))

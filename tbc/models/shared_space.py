@@ -51,7 +51,7 @@ import os
 import tempfile
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -62,8 +62,12 @@ from tqdm.auto import tqdm
 from tbc._version import __version__
 from tbc.alignment import aligned_pairs, dtw_batch, linear_path
 from tbc.models.paired_autoencoder import ACTIVATIONS, PairedAutoencoder
+from tbc.models.safe_io import atomic_save, digest
 
 __all__ = ["SharedSpaceConfig", "SharedSpaceResult", "make_features", "train_shared_space"]
+
+CHECKPOINT_FORMAT = "tbc.SharedSpaceCheckpoint"
+CHECKPOINT_FORMAT_VERSION = 1
 
 
 @dataclass
@@ -109,31 +113,60 @@ class SharedSpaceConfig:
     seed: int = 0
 
     def __post_init__(self) -> None:
+        def bad(name: str, expected: str) -> ValueError:
+            return ValueError(f"SharedSpaceConfig.{name} must be {expected}, got {getattr(self, name)!r}")
+
         for name in ("cycles", "epochs_per_cycle", "batch_size", "latent_dim"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ValueError(f"{name} must be a positive int, got {v!r}")
+                raise bad(name, "a positive int")
         for name in ("lr", "std_floor"):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be a positive finite number, got {v!r}")
-        if not (
-            isinstance(self.lambda_sim, (int, float))
-            and math.isfinite(self.lambda_sim)
-            and self.lambda_sim >= 0
-        ):
-            raise ValueError(f"lambda_sim must be a non-negative finite number, got {self.lambda_sim!r}")
-        if not (isinstance(self.val_fraction, (int, float)) and 0 < self.val_fraction < 1):
-            raise ValueError(f"val_fraction must be in (0, 1), got {self.val_fraction!r}")
+            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise bad(name, "a positive finite number")
+        v = self.lambda_sim
+        if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+            raise bad("lambda_sim", "a non-negative finite number")
+        v = self.val_fraction
+        if isinstance(v, bool) or not (isinstance(v, (int, float)) and 0 < v < 1):
+            raise bad("val_fraction", "in (0, 1)")
+        for name in ("reinit_each_cycle", "dtw_parallel"):
+            if not isinstance(getattr(self, name), bool):
+                raise bad(name, "a bool")
         if self.dtw_band is not None and (
             isinstance(self.dtw_band, bool) or not isinstance(self.dtw_band, int) or self.dtw_band < 0
         ):
-            raise ValueError(f"dtw_band must be None or a non-negative int, got {self.dtw_band!r}")
+            raise bad("dtw_band", "None or a non-negative int")
         if self.activation not in ACTIVATIONS:
-            raise ValueError(f"activation must be one of {sorted(ACTIVATIONS)}, got {self.activation!r}")
+            raise bad("activation", f"one of {sorted(ACTIVATIONS)}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ValueError(f"seed must be a non-negative int, got {self.seed!r}")
+            raise bad("seed", "a non-negative int")
+        if isinstance(self.hidden, (str, bytes)) or not isinstance(self.hidden, Sequence) or any(
+            isinstance(h, bool) or not isinstance(h, int) or h < 1 for h in self.hidden
+        ):
+            raise bad("hidden", "a sequence of positive ints (e.g. [60, 60])")
         self.hidden = tuple(self.hidden)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> SharedSpaceConfig:
+        """Build from a dict (e.g. parsed JSON), rejecting unknown keys by name.
+
+        Example:
+            >>> from tbc.models import SharedSpaceConfig
+            >>> SharedSpaceConfig.from_dict({"cycles": 2, "hidden": [32, 32]}).hidden
+            (32, 32)
+            >>> SharedSpaceConfig.from_dict({"cycle": 2})
+            Traceback (most recent call last):
+            ...
+            ValueError: unknown SharedSpaceConfig fields ['cycle']; known: ...
+        """
+        if not isinstance(data, Mapping):
+            raise TypeError(f"SharedSpaceConfig.from_dict needs a mapping, got {type(data).__name__}")
+        known = sorted(f.name for f in fields(cls))
+        unknown = sorted(set(data) - set(known))
+        if unknown:
+            raise ValueError(f"unknown SharedSpaceConfig fields {unknown}; known: {known}")
+        return cls(**data)
 
 
 @dataclass
@@ -253,6 +286,56 @@ def _write_json_atomic(path: Path, data: dict[str, Any]) -> None:
         raise
 
 
+def _save_checkpoint(path: Path, body: dict[str, Any]) -> None:
+    payload = {"format": CHECKPOINT_FORMAT, "format_version": CHECKPOINT_FORMAT_VERSION,
+               "tbc_version": __version__, "body": body}
+    payload["sha256"] = digest(body)
+    atomic_save(payload, path)
+
+
+def _load_checkpoint(path: Path, identity: dict[str, Any], cycles: int) -> dict[str, Any]:
+    """Read and check a shared-space checkpoint; every error names the file and what is wrong."""
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as e:  # noqa: BLE001 - truncated zip, random bytes, pickle errors ...
+        raise ValueError(f"{path}: cannot read the shared-space checkpoint (truncated or corrupt?): "
+                         f"{type(e).__name__}: {e}") from e
+    if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
+        found = payload.get("format") if isinstance(payload, dict) else type(payload).__name__
+        raise ValueError(f"{path}: not a tbc shared-space checkpoint (format {found!r}, expected {CHECKPOINT_FORMAT!r})")
+    version = payload.get("format_version")
+    if not isinstance(version, int) or version > CHECKPOINT_FORMAT_VERSION:
+        raise ValueError(f"{path}: checkpoint format version {version!r} is not supported (this tbc {__version__} "
+                         f"reads <= {CHECKPOINT_FORMAT_VERSION}); written by tbc {payload.get('tbc_version')!r}")
+    body = payload.get("body")
+    if not isinstance(body, dict):
+        raise ValueError(f"{path}: inconsistent shared-space checkpoint: no body")
+    try:
+        actual = digest(body)
+    except TypeError as e:
+        raise ValueError(f"{path}: inconsistent shared-space checkpoint: {e}") from e
+    if actual != payload.get("sha256"):
+        raise ValueError(f"{path}: checksum mismatch: the checkpoint's content differs from what was written (corrupt file)")
+    if body.get("config") != identity["config"]:
+        saved, now = json.loads(body.get("config") or "{}"), json.loads(identity["config"])
+        diff = sorted(k for k in set(saved) | set(now) if saved.get(k) != now.get(k))
+        detail = ", ".join(f"{k}: {saved.get(k)!r} in the file, {now.get(k)!r} now" for k in diff)
+        raise ValueError(f"{path}: checkpoint of a different SharedSpaceConfig ({detail}); use another path")
+    if body.get("layout") != identity["layout"]:
+        raise ValueError(f"{path}: checkpoint of a different layout / robot pair "
+                         f"({body.get('layout')!r} in the file, {identity['layout']!r} now); use another path")
+    if body.get("data_sha256") != identity["data_sha256"]:
+        raise ValueError(f"{path}: checkpoint of different twin episodes (data checksum differs); use another path")
+    missing = {"cycles_done", "model", "optimizer", "history", "best_score", "best_cycle", "best_state",
+               "best_paths", "train_paths"} - set(body)
+    if missing:
+        raise ValueError(f"{path}: inconsistent shared-space checkpoint: missing {sorted(missing)}")
+    if not 1 <= int(body["cycles_done"]) <= cycles or len(body["history"]) != int(body["cycles_done"]):
+        raise ValueError(f"{path}: inconsistent shared-space checkpoint: {body['cycles_done']} cycles done, "
+                         f"{len(body['history'])} in its history, {cycles} configured")
+    return body
+
+
 # ----------------------------------------------------------------------------------------------------
 # training
 # ----------------------------------------------------------------------------------------------------
@@ -264,6 +347,7 @@ def train_shared_space(
     layout: Mapping[str, Any] | None = None,
     select_fn: Callable[[PairedAutoencoder], float] | None = None,
     history_path: str | os.PathLike | None = None,
+    checkpoint_path: str | os.PathLike | None = None,
     progress: bool = True,
 ) -> SharedSpaceResult:
     """Learn the shared feature space from twin episodes (see the module docstring for the procedure).
@@ -276,14 +360,20 @@ def train_shared_space(
         select_fn: ``select_fn(model) -> float`` scoring a trained cycle's model (higher is better),
             called in eval mode; default ``-val_cross``. Ties keep the earlier cycle.
         history_path: If given, the JSON history is (re)written there after every cycle.
+        checkpoint_path: If given, everything needed to go on (weights, optimiser, alignment, best
+            cycle so far, history) is written there atomically after every cycle, and an existing
+            checkpoint of the same config, data and layout is resumed: a run killed at any point
+            continues at the first unfinished cycle and returns bit-identical weights and the same
+            history (timings aside) as an uninterrupted run.
         progress: Show a tqdm progress bar over epochs.
 
     Returns:
         A :class:`SharedSpaceResult`; the same seed and data give the same result.
 
     Raises:
-        ValueError: On mismatched or malformed episodes, fewer than 2 episode pairs, or a score that is
-            not a finite number.
+        ValueError: On mismatched or malformed episodes, fewer than 2 episode pairs, a score that is
+            not a finite number, or a ``checkpoint_path`` that is unreadable, corrupt or of another
+            config, data set or layout (the message names the file and what differs).
         TypeError: If ``select_fn`` is not callable.
 
     Example:
@@ -339,11 +429,29 @@ def train_shared_space(
         "cycles": history,
     }
     optimizer = None
+    start_cycle = 0
+    ckpt = None if checkpoint_path is None else Path(checkpoint_path)
+    identity: dict[str, Any] = {}
+    if ckpt is not None:
+        identity = {"config": json.dumps(asdict(cfg), sort_keys=True), "layout": model.layout,
+                    "data_sha256": digest({"a": eps_a, "b": eps_b})}
+        if ckpt.exists():
+            state = _load_checkpoint(ckpt, identity, cfg.cycles)
+            model.load_state_dict(state["model"])
+            optimizer = torch.optim.Adam(model.parameters(), lr=cfg.lr)
+            optimizer.load_state_dict(state["optimizer"])
+            history.extend(state["history"])
+            best_score, best_cycle, best_state = float(state["best_score"]), int(state["best_cycle"]), state["best_state"]
+            best_paths = [p.numpy() for p in state["best_paths"]]
+            train_paths = [p.numpy() for p in state["train_paths"]]
+            start_cycle = int(state["cycles_done"])
+            record["best_cycle"], record["best_score"] = best_cycle, best_score
     bar = tqdm(
-        total=cfg.cycles * cfg.epochs_per_cycle, disable=not progress, desc="shared space", unit="epoch"
+        total=cfg.cycles * cfg.epochs_per_cycle, disable=not progress, desc="shared space", unit="epoch",
+        initial=start_cycle * cfg.epochs_per_cycle,
     )
     try:
-        for cycle in range(cfg.cycles):
+        for cycle in range(start_cycle, cfg.cycles):
             t_cycle = time.perf_counter()
             if cycle == 0 or cfg.reinit_each_cycle:
                 with torch.random.fork_rng(devices=[]):
@@ -433,6 +541,14 @@ def train_shared_space(
             record["best_cycle"], record["best_score"] = best_cycle, best_score
             if history_path is not None:
                 _write_json_atomic(Path(history_path), record)
+            if ckpt is not None:
+                _save_checkpoint(ckpt, {
+                    **identity, "cycles_done": cycle + 1, "model": model.state_dict(),
+                    "optimizer": optimizer.state_dict(), "history": history, "best_score": best_score,
+                    "best_cycle": best_cycle, "best_state": best_state,
+                    "best_paths": [torch.as_tensor(p) for p in best_paths],
+                    "train_paths": [torch.as_tensor(p) for p in train_paths],
+                })
     finally:
         bar.close()
 

@@ -3,14 +3,20 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import torch
 from tensordict import TensorDict
 from tqdm import tqdm
 
+from tbc._version import __version__
+from tbc.models.safe_io import atomic_save, digest
 from tbc.pipeline.transfer import Translator
 
 __all__ = ["DemoSet", "generate_demos", "make_demo_buffer"]
+
+DEMO_FORMAT = "tbc.DemoSet"
+DEMO_FORMAT_VERSION = 1
 
 
 @dataclass
@@ -34,27 +40,77 @@ class DemoSet:
         """Zero-shot success of the translated episodes."""
         return self.episodes / max(self.attempts, 1)
 
-    def save(self, path) -> None:
-        """Save (atomic) with the counts."""
-        import os
-        import tempfile
-        from pathlib import Path
+    def save(self, path: str | Path) -> Path:
+        """Save atomically (temp file + rename; an existing file survives a failed save), with the counts.
 
-        path = Path(path)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-        os.close(fd)
-        torch.save({"transitions": self.transitions.to_dict(), "n": self.transitions.shape[0],
-                    "episodes": self.episodes, "attempts": self.attempts, "student_steps": self.student_steps}, tmp)
-        os.replace(tmp, path)
+        The file records a format tag, its version, the tbc version and a SHA-256 of its content, which
+        :meth:`load` checks.
+
+        Example:
+            >>> import os, tempfile, torch
+            >>> from tensordict import TensorDict
+            >>> from tbc.pipeline import DemoSet
+            >>> demos = DemoSet(TensorDict({"action": torch.zeros(3, 2)}, [3]), 1, 2, 100)
+            >>> with tempfile.TemporaryDirectory() as d:
+            ...     back = DemoSet.load(demos.save(os.path.join(d, "demos.pt")))
+            >>> back.episodes, back.attempts, back.student_steps, back.transitions.shape
+            (1, 2, 100, torch.Size([3]))
+        """
+        body = {"transitions": self.transitions.to_dict(), "n": int(self.transitions.shape[0]),
+                "episodes": int(self.episodes), "attempts": int(self.attempts),
+                "student_steps": int(self.student_steps)}
+        payload = {"format": DEMO_FORMAT, "format_version": DEMO_FORMAT_VERSION, "tbc_version": __version__,
+                   **body, "sha256": digest(body)}
+        return atomic_save(payload, path)
 
     @classmethod
-    def load(cls, path) -> DemoSet:
-        """Inverse of :meth:`save`."""
+    def load(cls, path: str | Path) -> DemoSet:
+        """Inverse of :meth:`save`; every error names the file and what is wrong.
+
+        Raises:
+            FileNotFoundError: If ``path`` does not exist.
+            ValueError: If the file is truncated or corrupt (unreadable or failing its checksum), not a tbc
+                demo file, of a newer format version, or inconsistent (missing fields, wrong sizes).
+
+        Example:
+            >>> from tbc.pipeline import DemoSet
+            >>> DemoSet.load("/no/such/demos.pt")
+            Traceback (most recent call last):
+            ...
+            FileNotFoundError: /no/such/demos.pt: no such demo file
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"{path}: no such demo file")
         try:
-            d = torch.load(path, weights_only=False)
+            d = torch.load(path, map_location="cpu", weights_only=True)
+        except Exception as err:  # noqa: BLE001 - truncated zip, random bytes, pickle errors ...
+            raise ValueError(f"{path}: cannot read the demo file (truncated or corrupt?): "
+                             f"{type(err).__name__}: {err}") from err
+        if not isinstance(d, dict):
+            raise ValueError(f"{path}: not a tbc demo file (holds a {type(d).__name__})")
+        fmt = d.get("format", DEMO_FORMAT if "transitions" in d else None)  # files of tbc 0.1.0 had no tag
+        if fmt != DEMO_FORMAT:
+            raise ValueError(f"{path}: not a tbc demo file (format {fmt!r}, expected {DEMO_FORMAT!r})")
+        version = d.get("format_version", 0)
+        if not isinstance(version, int) or version > DEMO_FORMAT_VERSION:
+            raise ValueError(f"{path}: demo file format version {version!r} is not supported (this tbc "
+                             f"{__version__} reads <= {DEMO_FORMAT_VERSION}); written by tbc {d.get('tbc_version')!r}")
+        missing = sorted({"transitions", "n", "episodes", "attempts", "student_steps"} - set(d))
+        if missing:
+            raise ValueError(f"{path}: inconsistent demo file: missing {missing}")
+        body = {k: d[k] for k in ("transitions", "n", "episodes", "attempts", "student_steps")}
+        if "sha256" in d:
+            try:
+                actual = digest(body)
+            except TypeError as err:
+                raise ValueError(f"{path}: inconsistent demo file: {err}") from err
+            if actual != d["sha256"]:
+                raise ValueError(f"{path}: checksum mismatch: the demos differ from what was written (corrupt file)")
+        try:
             td = TensorDict(d["transitions"], batch_size=[d["n"]])
         except Exception as err:  # noqa: BLE001 - name the file
-            raise ValueError(f"{path}: not a tbc demo file ({err})") from err
+            raise ValueError(f"{path}: inconsistent demo file: {type(err).__name__}: {err}") from err
         return cls(td, d["episodes"], d["attempts"], d["student_steps"])
 
 

@@ -13,16 +13,23 @@ __all__ = ["fit_shared_space"]
 
 def fit_shared_space(dataset: TwinDataset | str | Path, config: SharedSpaceConfig | None = None, *,
                      out_path: str | Path | None = None, select_fn: Any = None,
-                     progress: bool = True) -> SharedSpaceResult:
+                     checkpoint_path: str | Path | None = None, progress: bool = True) -> SharedSpaceResult:
     """Train the paired autoencoders on a twin dataset's ``observation ⊕ desired_goal`` features.
 
     The model's layout records both robots and feature sizes, so loading it later checks them.
+
+    With ``out_path`` the training is resumable: a checkpoint ``<out_path>.ckpt`` (or ``checkpoint_path``)
+    is written after every cycle, a killed run called again with the same arguments continues at the
+    first unfinished cycle and ends with bit-identical weights, and the checkpoint is deleted once the
+    model is saved.
 
     Args:
         dataset: A :class:`~tbc.data.TwinDataset` or its folder.
         config: Shared-space training settings.
         out_path: Where to save the best model (atomic write); also writes ``<out_path>.history.json``.
         select_fn: ``model -> score`` used to pick the best cycle (e.g. zero-shot success).
+        checkpoint_path: Per-cycle checkpoint (default ``<out_path>.ckpt`` when ``out_path`` is given,
+            else none).
         progress: Show progress bars.
 
     Example:
@@ -46,8 +53,12 @@ def fit_shared_space(dataset: TwinDataset | str | Path, config: SharedSpaceConfi
         "features_b": [["observation", robots["student"]["observation_dim"]], ["desired_goal", 3]],
     }
     history = None if out_path is None else Path(str(out_path) + ".history.json")
+    if checkpoint_path is None and out_path is not None:
+        checkpoint_path = Path(str(out_path) + ".ckpt")
     res = train_shared_space(eps_a, eps_b, config, layout=layout, select_fn=select_fn, history_path=history,
-                             progress=progress)
+                             checkpoint_path=checkpoint_path, progress=progress)
     if out_path is not None:
         res.model.save(out_path)
+        if checkpoint_path is not None:
+            Path(checkpoint_path).unlink(missing_ok=True)
     return res

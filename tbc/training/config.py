@@ -116,6 +116,23 @@ class DDPGConfig:
                 raise TypeError(f"DDPGConfig.{f.name} must be a number, got {value!r}")
             if want == "str" and not isinstance(value, str):
                 raise TypeError(f"DDPGConfig.{f.name} must be a str, got {value!r}")
+        import math
+
+        for name in ("actor_lr", "critic_lr"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
+                raise ValueError(f"DDPGConfig.{name} must be a finite number > 0, got {getattr(self, name)!r}")
+        for name in ("noise_sigma", "action_l2", "bc_coef", "bc_final"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
+                raise ValueError(f"DDPGConfig.{name} must be a finite number >= 0, got {getattr(self, name)!r}")
+        if not 0.0 <= self.random_eps <= 1.0:
+            raise ValueError(f"DDPGConfig.random_eps must be in [0, 1], got {self.random_eps!r}")
+        if not isinstance(self.q_filter, bool):
+            raise TypeError(f"DDPGConfig.q_filter must be a bool, got {self.q_filter!r}")
+        if not isinstance(self.make_kwargs, dict):
+            raise TypeError(f"DDPGConfig.make_kwargs must be a dict, got {self.make_kwargs!r}")
+        for name in ("seed", "eval_seed"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"DDPGConfig.{name} must be >= 0, got {getattr(self, name)!r}")
         positive = ("total_frames", "episodes_per_cycle", "updates_per_cycle", "batch_size", "buffer_size",
                     "eval_every", "eval_episodes", "bc_steps")
         for name in positive:

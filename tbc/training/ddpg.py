@@ -28,6 +28,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from tbc._version import __version__
 from tbc.training.config import DDPGConfig
 from tbc.training.evaluate import evaluate_policy
 
@@ -61,11 +62,46 @@ class TrainResult:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
+CHECKPOINT_FORMAT = "tbc.DDPGCheckpoint"
+CHECKPOINT_VERSION = 1
+_CHECKPOINT_KEYS = ("config", "loss", "optim_actor", "optim_critic", "buffer", "frames", "cycle", "curve",
+                    "timings", "next_eval", "rng")
+
+
 def _atomic_save(obj: Any, path: Path) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
     os.close(fd)
-    torch.save(obj, tmp)
-    os.replace(tmp, path)
+    try:
+        torch.save(obj, tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _atomic_write_text(text: str, path: Path) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _check_checkpoint(state: Any, path: Path) -> None:
+    from tbc._version import __version__
+
+    if not isinstance(state, dict):
+        raise ValueError(f"{path}: not a tbc DDPG checkpoint (a {type(state).__name__})")
+    version = state.get("format_version", 1)  # checkpoints before the field existed are version 1
+    if not isinstance(version, int) or version > CHECKPOINT_VERSION:
+        raise ValueError(f"{path}: checkpoint format version {version!r} is not supported (this tbc "
+                         f"{__version__} reads <= {CHECKPOINT_VERSION}); written by tbc {state.get('tbc_version')!r}")
+    missing = [k for k in _CHECKPOINT_KEYS if k not in state]
+    if missing:
+        raise ValueError(f"{path}: incomplete checkpoint: missing {missing}")
 
 
 def _rng_state() -> dict[str, Any]:
@@ -177,9 +213,14 @@ def train_ddpg(
     out.mkdir(parents=True, exist_ok=True)
     ckpt_path = out / "checkpoint.pt"
     cfg_path = out / "config.json"
-    if cfg_path.exists() and not _same_config(json.loads(cfg_path.read_text()), cfg):
-        raise ValueError(f"{out} holds a run with a different config; use another out_dir")
-    cfg_path.write_text(json.dumps(cfg.to_dict(), indent=2))
+    if cfg_path.exists():
+        try:
+            saved_cfg = json.loads(cfg_path.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as err:
+            raise ValueError(f"{cfg_path}: unreadable run config ({err})") from err
+        if not _same_config(saved_cfg, cfg):
+            raise ValueError(f"{out} holds a run with a different config; use another out_dir")
+    _atomic_write_text(json.dumps(cfg.to_dict(), indent=2), cfg_path)
 
     torch.manual_seed(cfg.seed)
     np.random.seed(cfg.seed)
@@ -192,7 +233,8 @@ def train_ddpg(
     writer = EpisodeWriter(buffer, traj_key=None)
 
     def save() -> None:
-        _atomic_save({"config": cfg.to_dict(), "loss": loss.state_dict(), "optim_actor": optim_actor.state_dict(),
+        _atomic_save({"format": CHECKPOINT_FORMAT, "format_version": CHECKPOINT_VERSION, "tbc_version": __version__,
+                      "config": cfg.to_dict(), "loss": loss.state_dict(), "optim_actor": optim_actor.state_dict(),
                       "optim_critic": optim_critic.state_dict(), "buffer": buffer.state_dict(), "frames": frames,
                       "cycle": cycle, "curve": curve, "timings": timings, "next_eval": next_eval,
                       "rng": _rng_state()}, ckpt_path)
@@ -214,6 +256,7 @@ def train_ddpg(
             state = torch.load(ckpt_path, weights_only=False, map_location=device)
         except Exception as err:  # noqa: BLE001 - name the file
             raise ValueError(f"{ckpt_path}: unreadable checkpoint ({err})") from err
+        _check_checkpoint(state, ckpt_path)
         if not _same_config(state.get("config") or {}, cfg):
             raise ValueError(f"{ckpt_path}: checkpoint of a different config")
         loss.load_state_dict(state["loss"])
