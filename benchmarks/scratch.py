@@ -13,6 +13,8 @@ from __future__ import annotations
 import argparse
 import json
 import multiprocessing as mp
+import signal
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -105,6 +107,7 @@ def main() -> None:
     overrides = {k: json.loads(v) for k, v in (s.split("=", 1) for s in args.set)}
     if not args.merge_only:
         jobs = [(e, s, args.frames, overrides) for e in args.env for s in args.seeds]
+        signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))  # so that the pool's workers stop too
         with mp.get_context("spawn").Pool(args.jobs) as pool:
             for out in pool.imap_unordered(run_one, jobs):
                 print("finished", out, flush=True)

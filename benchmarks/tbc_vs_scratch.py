@@ -18,6 +18,8 @@ import argparse
 import csv
 import json
 import multiprocessing as mp
+import signal
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -228,6 +230,8 @@ def main() -> None:
             make_demos(args.teacher, args.student, task, args.model, args.demo_attempts, args.demo_seed, args.keep)
         jobs = [(kind, seed, args.teacher, args.student, task, str(args.model), args.frames, args.scratch_frames, common,
                  overrides, args.variant) for task in args.tasks for seed in args.seeds for kind in args.kinds]
+        # SIGTERM must reach the workers too: SystemExit leaves the with block, whose exit terminates the pool
+        signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
         with mp.get_context("spawn").Pool(min(args.jobs, len(jobs)), maxtasksperchild=1) as pool:
             for out in pool.imap_unordered(run_one, jobs):
                 print("finished", out, flush=True)
