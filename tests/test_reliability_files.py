@@ -305,9 +305,9 @@ def test_ddpg_truncated_config_json_names_the_file(run_copy):
 
 # ------------------------------------------------------------------------------------ atomic writes
 def _ddpg_atomic_save(obj, path):
-    from tbc.training.ddpg import _atomic_save
+    from tbc.training.ddpg import atomic_save  # what train_ddpg writes checkpoint.pt with
 
-    _atomic_save(obj, Path(path))
+    atomic_save(obj, Path(path))
 
 
 def _twins_atomic_write(obj, path):
@@ -322,7 +322,7 @@ SAVERS = {
     "PairedAutoencoder.save": lambda obj, path: PairedAutoencoder(2, 2).save(path),
     "shared-space checkpoint": lambda obj, path: __import__("tbc.models.shared_space", fromlist=["x"])._save_checkpoint(
         Path(path), {"x": torch.ones(1)}),
-    "ddpg._atomic_save (checkpoint.pt)": _ddpg_atomic_save,
+    "ddpg.atomic_save (checkpoint.pt)": _ddpg_atomic_save,
 }
 
 

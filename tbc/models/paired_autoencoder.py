@@ -31,7 +31,6 @@ Example:
 from __future__ import annotations
 
 import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -42,7 +41,7 @@ from torch import nn
 from torchrl.modules import MLP
 
 from tbc._version import __version__
-from tbc.models.safe_io import digest
+from tbc.models.safe_io import atomic_save, digest
 
 __all__ = ["ACTIVATIONS", "PairedAutoencoder", "PairedLoss", "Standardizer", "normalize_layout"]
 
@@ -404,19 +403,7 @@ class PairedAutoencoder(nn.Module):
             "state_dict": {k: v.detach().cpu().clone() for k, v in self.state_dict().items()},
         }
         payload["sha256"] = digest({"config": payload["config"], "state_dict": payload["state_dict"]})
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "wb") as f:
-                torch.save(payload, f)
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
-        return path
+        return atomic_save(payload, path)
 
     @classmethod
     def load(

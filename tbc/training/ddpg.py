@@ -29,6 +29,7 @@ import torch
 from tqdm import tqdm
 
 from tbc._version import __version__
+from tbc.models.safe_io import atomic_save
 from tbc.training.config import DDPGConfig
 from tbc.training.evaluate import evaluate_policy
 
@@ -66,17 +67,6 @@ CHECKPOINT_FORMAT = "tbc.DDPGCheckpoint"
 CHECKPOINT_VERSION = 1
 _CHECKPOINT_KEYS = ("config", "loss", "optim_actor", "optim_critic", "buffer", "frames", "cycle", "curve",
                     "timings", "next_eval", "rng")
-
-
-def _atomic_save(obj: Any, path: Path) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    os.close(fd)
-    try:
-        torch.save(obj, tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _atomic_write_text(text: str, path: Path) -> None:
@@ -233,7 +223,7 @@ def train_ddpg(
     writer = EpisodeWriter(buffer, traj_key=None)
 
     def save() -> None:
-        _atomic_save({"format": CHECKPOINT_FORMAT, "format_version": CHECKPOINT_VERSION, "tbc_version": __version__,
+        atomic_save({"format": CHECKPOINT_FORMAT, "format_version": CHECKPOINT_VERSION, "tbc_version": __version__,
                       "config": cfg.to_dict(), "loss": loss.state_dict(), "optim_actor": optim_actor.state_dict(),
                       "optim_critic": optim_critic.state_dict(), "buffer": buffer.state_dict(), "frames": frames,
                       "cycle": cycle, "curve": curve, "timings": timings, "next_eval": next_eval,
