@@ -25,6 +25,8 @@ from pathlib import Path
 import numpy as np
 from _common import RESULTS, write_result
 
+from tbc.cli import parse_overrides
+
 RUNS = Path(__file__).resolve().parent.parent / "runs" / "tbc"
 
 
@@ -218,12 +220,10 @@ def main() -> None:
     if not args.merge_only:
         if "tbc" in args.kinds and (args.model is None or not args.model.exists()):
             parser.error(f"--model must name an existing shared-space model, got {args.model}")
-        overrides = {}
-        for item in args.set:
-            key, sep, value = item.partition("=")
-            if not sep:
-                parser.error(f"--set expects KEY=VALUE, got {item!r}")
-            overrides[key] = json.loads(value)
+        try:
+            overrides = parse_overrides(args.set)
+        except ValueError as err:
+            parser.error(str(err))
         common = {"eval_every": args.eval_every, "eval_episodes": args.eval_episodes,
                   "checkpoint_every": args.eval_every}
         for task in args.tasks if "tbc" in args.kinds else []:

@@ -10,10 +10,10 @@ same command resumes from the checkpoint.
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 import tbc
+from tbc.cli import parse_overrides
 
 
 def main(argv: list[str] | None = None):
@@ -31,15 +31,10 @@ def main(argv: list[str] | None = None):
     tbc.limit_threads(1)
     from tbc.training import DDPGConfig, train_ddpg
 
-    overrides = {}
-    for item in args.set:
-        key, sep, value = item.partition("=")
-        if not sep:
-            parser.error(f"--set expects KEY=VALUE, got {item!r}")
-        try:
-            overrides[key] = json.loads(value)
-        except json.JSONDecodeError:
-            parser.error(f"--set {key}: value must be JSON, got {value!r}")
+    try:
+        overrides = parse_overrides(args.set)
+    except ValueError as err:
+        parser.error(str(err))
     if args.seed < 0:
         parser.error(f"--seed must be >= 0, got {args.seed}")
     try:

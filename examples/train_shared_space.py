@@ -13,10 +13,10 @@ per-cycle checkpoint, so re-running the same command after a crash resumes.
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 import tbc
+from tbc.cli import parse_overrides
 
 
 def main(argv: list[str] | None = None):
@@ -41,15 +41,10 @@ def main(argv: list[str] | None = None):
     elif args.twins is None:
         parser.error("--twins is required (or use --quick)")
     # the whole config is checked before any twin episode or epoch runs
-    overrides = {}
-    for item in args.set:
-        key, sep, value = item.partition("=")
-        if not sep:
-            parser.error(f"--set expects KEY=VALUE, got {item!r}")
-        try:
-            overrides[key] = json.loads(value)
-        except json.JSONDecodeError:
-            parser.error(f"--set {key}: value must be JSON, got {value!r}")
+    try:
+        overrides = parse_overrides(args.set)
+    except ValueError as err:
+        parser.error(str(err))
     try:
         cfg = SharedSpaceConfig.from_dict({"cycles": args.cycles, "epochs_per_cycle": args.epochs, "lr": args.lr,
                                            "seed": args.seed, **overrides})

@@ -14,10 +14,10 @@ student env steps count against the budget). Writes ``demos.pt``, TorchRL CSV lo
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 import tbc
+from tbc.cli import parse_overrides
 
 
 def main(argv: list[str] | None = None):
@@ -39,12 +39,10 @@ def main(argv: list[str] | None = None):
         parser.error(f"--demos and --frames must be >= 1, got {args.demos} and {args.frames}")
     if not args.model.exists():
         parser.error(f"--model {args.model} does not exist; train one with examples/train_shared_space.py")
-    overrides = {}
-    for item in args.set:
-        key, sep, value = item.partition("=")
-        if not sep:
-            parser.error(f"--set expects KEY=VALUE, got {item!r}")
-        overrides[key] = json.loads(value)
+    try:
+        overrides = parse_overrides(args.set)
+    except ValueError as err:
+        parser.error(str(err))
     tbc.limit_threads(1)
     from tbc.envs import ENV_IDS, REGISTRY
     from tbc.models import PairedAutoencoder
