@@ -41,6 +41,16 @@ def write_result(name: str, *, seeds: list[int], metrics: dict[str, float], curv
     return path
 
 
+def steps_to(curve: list[list[float]], level: float) -> float | None:
+    """Env steps of the first evaluation at or above ``level`` (``None`` if never reached)."""
+    return next((x for x, y in curve if y >= level), None)
+
+
+def run_minutes_per_100k(data: dict) -> float:
+    """Wall minutes per 100 k env steps of a ``curve.json`` of :func:`tbc.training.train_ddpg`."""
+    return round(sum(data["timings"].values()) / data["frames"] * 1e5 / 60, 2)
+
+
 def step_rate(env, steps: int, rng) -> float:
     """Random-action env steps per second (resets inside the timed loop, as training sees them)."""
     import time

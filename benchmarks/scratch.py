@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from _common import RESULTS, write_result
+from _common import RESULTS, run_minutes_per_100k, steps_to, write_result
 
 RUNS = Path(__file__).resolve().parent.parent / "runs" / "scratch"
 
@@ -34,13 +34,6 @@ def run_one(args: tuple[str, int, int, dict]) -> str:
     out = RUNS / env_id.replace("/", "_") / f"seed{seed}"
     train_ddpg(cfg, out, progress=False)
     return str(out)
-
-
-def steps_to(curve: list[list[float]], level: float) -> float | None:
-    for x, y in curve:
-        if y >= level:
-            return x
-    return None
 
 
 def merge(env_ids: list[str]) -> None:
@@ -60,7 +53,7 @@ def merge(env_ids: list[str]) -> None:
                 unfinished.append(f"{env_id}/seed{seed}")
             t = data["timings"]
             if data["frames"]:
-                metrics[f"minutes_per_100k/{env_id}/seed{seed}"] = round(sum(t.values()) / data["frames"] * 1e5 / 60, 2)
+                metrics[f"minutes_per_100k/{env_id}/seed{seed}"] = run_minutes_per_100k(data)
                 metrics[f"update_share/{env_id}/seed{seed}"] = round(t["update"] / max(sum(t.values()), 1e-9), 3)
         for level in (0.5, 0.8, 0.9):
             hits = [steps_to(d["curve"], level) for d in per_seed]

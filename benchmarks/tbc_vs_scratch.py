@@ -23,7 +23,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from _common import RESULTS, write_result
+from _common import RESULTS, run_minutes_per_100k, steps_to, write_result
 
 from tbc.cli import parse_overrides
 
@@ -60,10 +60,6 @@ def run_one(job: tuple) -> str:
         cfg = DDPGConfig.from_dict({"env_id": student_id, "seed": seed, "total_frames": scratch_frames, **common})
         train_ddpg(cfg, out, progress=False)
     return str(out)
-
-
-def steps_to(curve: list[list[float]], level: float) -> float | None:
-    return next((x for x, y in curve if y >= level), None)
 
 
 def _distance_curve(run: Path) -> list[list[float]]:
@@ -105,10 +101,8 @@ def merge(teacher: str, student: str, tasks: list[str]) -> dict:
                 per_kind[kind].append((seed, data))
                 if not data.get("finished"):
                     unfinished.append(label)
-                t = data["timings"]
                 if data["frames"]:
-                    metrics[f"minutes_per_100k/{kind}/{env_id}/seed{seed}"] = round(
-                        sum(t.values()) / data["frames"] * 1e5 / 60, 2)
+                    metrics[f"minutes_per_100k/{kind}/{env_id}/seed{seed}"] = run_minutes_per_100k(data)
         for level in (0.5, 0.8, 0.9):
             med = {}
             for kind, runs in per_kind.items():
