@@ -36,6 +36,8 @@ def main() -> None:
     parser.add_argument("--gain", type=float, default=None, help="tracking gain (default: the tracker's)")
     parser.add_argument("--teacher-start", type=float, nargs=2, default=None, metavar=("LOW", "HIGH"),
                         help="Fetch teacher start heights sampled per twin episode (robot_kwargs start_height)")
+    parser.add_argument("--via-prob", type=float, default=0.0,
+                        help="share of twin episodes that first visit a random via point beside the object")
     parser.add_argument("--name", default="zero_shot", help="results/<name>.json")
     args = parser.parse_args()
     tbc.limit_threads(1)
@@ -48,11 +50,13 @@ def main() -> None:
     if args.teacher_start is not None:
         suffix = f"_start{args.teacher_start[0]:g}-{args.teacher_start[1]:g}"
         teacher_kwargs = {"robot_kwargs": {"start_height": list(args.teacher_start)}}
+    if args.via_prob:
+        suffix += f"_via{args.via_prob:g}"
     root = RUNS / (pair + suffix)
     twins_dir = RUNS.parent / "twins" / (pair + suffix)  # made by benchmarks/twins.py; resumed or generated here
     twins = generate_twins(TwinConfig(f"tbc/{args.teacher}PickAndPlace-v0", f"tbc/{args.student}PickAndPlace-v0",
                                       n_episodes=args.twins, seed=args.seed, workers=args.workers, chunk_size=50,
-                                      teacher_kwargs=teacher_kwargs),
+                                      teacher_kwargs=teacher_kwargs, via_prob=args.via_prob),
                            twins_dir)
     cfg = SharedSpaceConfig(cycles=args.cycles, epochs_per_cycle=args.epochs, lr=args.lr, seed=args.seed)
     root.mkdir(parents=True, exist_ok=True)

@@ -57,3 +57,41 @@ def test_make_teacher_errors_and_noise():
         make_teacher(Fake())
     with pytest.raises(ValueError, match="noise"):
         FetchPickAndPlaceTeacher(gym.make("tbc/FetchPickAndPlace-v0"), noise=-1)
+
+
+def test_via_points_are_shared_by_twin_teachers_and_keep_the_task_solvable():
+    fetch = gym.make("tbc/FetchPickAndPlace-v0")
+    yumi = gym.make("tbc/YumiConstrainedPickAndPlace-v0")
+    tf, ty = make_teacher(fetch, seed=4, via_prob=0.5), make_teacher(yumi, seed=4, via_prob=0.5)
+    visited, solved, offsets = 0, 0, []
+    for ep in range(8):
+        obs_f, _ = fetch.reset(seed=ep)
+        obs_y, _ = yumi.reset(seed=ep)
+        tf.act(obs_f, first=True)
+        ty.act(obs_y, first=True)
+        assert bool(tf._memory["via_on"][0]) == bool(ty._memory["via_on"][0])
+        np.testing.assert_array_equal(tf._memory["via"][0], ty._memory["via"][0])
+        offsets.append(tf._memory["via"][0].copy())
+        on = bool(tf._memory["via_on"][0])
+        phases = set()
+        for _ in range(49):
+            obs_f, r, *_ = fetch.step(tf.act(obs_f))
+            phases.add(tf.phase_name(int(tf._phase[0])))
+        visited += on
+        if on:
+            assert phases & {"via_above", "via_lower"}, phases
+            solved += r == 0.0
+        else:
+            assert not phases & {"via_above", "via_lower"}
+    assert 0 < visited < 8  # via_prob 0.5 over 8 episodes
+    assert solved >= visited - 1
+    d = np.linalg.norm(np.array(offsets)[:, :2], axis=1)
+    lo, hi = FetchPickAndPlaceTeacher.via_distance
+    assert np.all((d >= lo - 1e-9) & (d <= hi + 1e-9))
+
+
+def test_via_prob_errors():
+    with pytest.raises(ValueError, match="via_prob"):
+        make_teacher(gym.make("tbc/FetchPickAndPlace-v0"), via_prob=1.5)
+    with pytest.raises(ValueError, match="no via-point phase"):
+        make_teacher(gym.make("tbc/FetchPush-v0"), via_prob=0.5)

@@ -87,3 +87,14 @@ def test_worker_count_does_not_change_the_dataset(tmp_path):
     # and a run made with one worker may be resumed with two
     again = generate_twins(TwinConfig(*PAIR, n_episodes=2, chunk_size=1, seed=3, workers=2), tmp_path / "a", progress=False)
     assert _equal(again.data, one.data)
+
+
+def test_via_prob_config_and_effect(tmp_path):
+    with pytest.raises(ValueError, match="via_prob"):
+        TwinConfig(*PAIR, n_episodes=1, via_prob=-0.1)
+    plain = generate_twins(TwinConfig(*PAIR, n_episodes=2, chunk_size=2, seed=3), tmp_path / "a", progress=False)
+    via = generate_twins(TwinConfig(*PAIR, n_episodes=2, chunk_size=2, seed=3, via_prob=1.0), tmp_path / "b",
+                         progress=False)
+    assert json.loads((tmp_path / "b" / "config.json").read_text())["via_prob"] == 1.0
+    # with a via point the gripper first comes down beside the object: the episodes differ from plain ones
+    assert not torch.equal(plain.data["teacher", "observation"], via.data["teacher", "observation"])

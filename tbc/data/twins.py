@@ -56,6 +56,9 @@ class TwinConfig:
             one this process already started with ``ray.init``).
         spec_from: Which env's task distribution specs are sampled from (``"student"`` or ``"teacher"``).
         teacher_noise: Std of action noise added to both teachers (dataset diversity).
+        via_prob: Share of twin episodes in which both teachers first visit the same random via point
+            low beside the object (see :class:`~tbc.teachers.ScriptedTeacher`): proxy data that also
+            covers the gripper-beside-the-object states of pushing.
         max_attempts: Give up after this many attempts (guards against a task nobody solves).
         teacher_kwargs: Keyword arguments of the teacher env (``gym.make(teacher_id, **teacher_kwargs)``),
             e.g. ``{"robot_kwargs": {"start_height": (0.0, 0.2)}}`` for Fetch start heights that cover
@@ -76,6 +79,7 @@ class TwinConfig:
     workers: int = 1
     spec_from: str = "student"
     teacher_noise: float = 0.0
+    via_prob: float = 0.0
     max_attempts: int | None = None
     teacher_kwargs: dict[str, Any] = field(default_factory=dict)
     student_kwargs: dict[str, Any] = field(default_factory=dict)
@@ -92,6 +96,9 @@ class TwinConfig:
         if isinstance(self.teacher_noise, bool) or not isinstance(self.teacher_noise, (int, float)) \
                 or not math.isfinite(self.teacher_noise):
             raise TypeError(f"TwinConfig.teacher_noise must be a finite number, got {self.teacher_noise!r}")
+        if isinstance(self.via_prob, bool) or not isinstance(self.via_prob, (int, float)) \
+                or not 0.0 <= self.via_prob <= 1.0:
+            raise ValueError(f"TwinConfig.via_prob must be a number in [0, 1], got {self.via_prob!r}")
         if self.max_attempts is not None and (
             isinstance(self.max_attempts, bool) or not isinstance(self.max_attempts, int)
             or self.max_attempts < self.n_episodes
@@ -211,7 +218,8 @@ def _chunk_setup(config: TwinConfig, chunk: int) -> tuple[dict[str, Any], dict[s
         _ENV_CACHE[key] = {"teacher": gym.make(config.teacher_id, **config.teacher_kwargs),
                            "student": gym.make(config.student_id, **config.student_kwargs)}
     envs = _ENV_CACHE[key]
-    teachers = {k: make_teacher(e, noise=config.teacher_noise, seed=config.seed + chunk) for k, e in envs.items()}
+    teachers = {k: make_teacher(e, noise=config.teacher_noise, seed=config.seed + chunk,
+                                **({"via_prob": config.via_prob} if config.via_prob else {})) for k, e in envs.items()}
     return envs, teachers, envs[config.spec_from].unwrapped
 
 

@@ -24,7 +24,12 @@ class ScriptedTeacher(TensorDictModuleBase):
         env: A :class:`~tbc.envs.ManipulationEnv` (or a gymnasium wrapper of one) to read the scene
             constants from (table frame, workspace, task geometry).
         noise: Std of Gaussian noise added to the actions (diversity for datasets), clipped to [-1, 1].
-        seed: Seed of the noise generator.
+        seed: Seed of the noise generator and of the via points.
+        via_prob: Share of episodes that first visit a random *via point* near the object (low, beside it)
+            before the task proper: proxy data that also covers the states of other tasks (the gripper
+            low beside the object, as when pushing). Offsets come from their own generator seeded by
+            ``seed``, one draw per episode, so two teachers with the same seed (a twin pair) visit the
+            same table-frame offsets. Only teachers with ``supports_via`` accept ``via_prob > 0``.
 
     Example:
         >>> import gymnasium as gym
@@ -39,19 +44,31 @@ class ScriptedTeacher(TensorDictModuleBase):
     """
 
     phases: tuple[str, ...] = ()
+    #: whether the subclass implements the via-point phase (``via_prob > 0``)
+    supports_via = False
+    #: via points: horizontal distance from the object centre [m] and height above it [m]
+    via_distance = (0.035, 0.09)
+    via_height = (0.0, 0.03)
+    via_max_steps = 20
     in_keys = ["observation", "desired_goal", "step_count"]
     out_keys = ["action", "teacher_phase"]
 
-    def __init__(self, env: Any, *, noise: float = 0.0, seed: int | None = None) -> None:
+    def __init__(self, env: Any, *, noise: float = 0.0, seed: int | None = None, via_prob: float = 0.0) -> None:
         super().__init__()
         if noise < 0:
             raise ValueError(f"noise must be >= 0, got {noise!r}")
+        if isinstance(via_prob, bool) or not isinstance(via_prob, (int, float)) or not 0.0 <= via_prob <= 1.0:
+            raise ValueError(f"via_prob must be a number in [0, 1], got {via_prob!r}")
+        if via_prob > 0 and not self.supports_via:
+            raise ValueError(f"{type(self).__name__} has no via-point phase: via_prob must be 0, got {via_prob!r}")
         u = getattr(env, "unwrapped", env)
         self.robot, self.task = u.robot, u.task
         self.top = np.asarray(u.robot.table_top_center, dtype=np.float64)
         self.action_dim = int(u.robot.action_dim)
         self.noise = float(noise)
         self._rng = np.random.default_rng(seed)
+        self.via_prob = float(via_prob)
+        self._via_rng = np.random.default_rng(None if seed is None else [int(seed), 0x7669])
         self._phase = np.zeros(0, dtype=np.int64)
         self._memory: dict[str, np.ndarray] = {}
 
@@ -75,6 +92,7 @@ class ScriptedTeacher(TensorDictModuleBase):
             first = np.ones(b, dtype=bool)
         if first.any():
             self._phase[first] = 0
+            self._draw_via(first, obs)
             self._reset_memory(first, obs, goal)
         actions = np.zeros((b, self.action_dim))
         for i in range(b):
@@ -99,6 +117,30 @@ class ScriptedTeacher(TensorDictModuleBase):
         td.set("action", torch.as_tensor(a, dtype=obs.dtype, device=obs.device).reshape(*shape, self.action_dim))
         td.set("teacher_phase", torch.as_tensor(phase, device=obs.device).reshape(shape))
         return td
+
+    def _draw_via(self, mask: np.ndarray, obs: np.ndarray) -> None:
+        """Per new episode: whether it visits a via point, and the point's offset from the object."""
+        b = mask.shape[0]
+        if "via" not in self._memory:
+            self._memory["via"] = np.zeros((b, 3))
+            self._memory["via_on"] = np.zeros(b, dtype=bool)
+        if not self.via_prob:
+            self._memory["via_on"][mask] = False
+            return
+        for i in np.flatnonzero(mask):  # always four draws per episode: twin teachers stay in step
+            u, angle, dist, height = self._via_rng.random(4)
+            lo, hi = self.via_distance
+            zlo, zhi = self.via_height
+            r = lo + (hi - lo) * dist
+            self._memory["via_on"][i] = u < self.via_prob
+            self._memory["via"][i] = [r * np.cos(2 * np.pi * angle), r * np.sin(2 * np.pi * angle),
+                                      zlo + (zhi - zlo) * height]
+
+    def via_target(self, i: int, obj: np.ndarray) -> np.ndarray | None:
+        """Env ``i``'s via point (world frame) if its episode visits one, else ``None``."""
+        if not self._memory.get("via_on", np.zeros(i + 1, dtype=bool))[i]:
+            return None
+        return obj + self._memory["via"][i]
 
     # -- for subclasses ----------------------------------------------------------------------
     def _reset_memory(self, mask: np.ndarray, obs: np.ndarray, goal: np.ndarray) -> None:

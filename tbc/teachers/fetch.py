@@ -18,7 +18,8 @@ def _move(target: np.ndarray, grip: np.ndarray, gain: float) -> np.ndarray:
 class FetchPickAndPlaceTeacher(ScriptedTeacher):
     """Fetch Pick & Place (box, sphere, button, platform variants) as a phase machine.
 
-    Phases: ``press`` (button variant: touch the button until the object appears), ``rotate`` (platform
+    Phases: ``via_above`` / ``via_lower`` (with ``via_prob``: visit a via point low beside the object, fingers
+    closed), ``press`` (button variant: touch the button until the object appears), ``rotate`` (platform
     variant: push the plate's near end until the pocket is within reach), ``rise``, ``hover`` (open, 3 cm
     above the object), ``descend``, ``grasp`` (close for a few steps), ``carry`` (to the goal; back to
     ``rise`` if the object slips out) and ``hold``.
@@ -36,7 +37,9 @@ class FetchPickAndPlaceTeacher(ScriptedTeacher):
         'hold'
     """
 
-    phases = ("start", "press", "to_plate", "rotate", "rise", "hover", "descend", "grasp", "carry", "hold")
+    phases = ("start", "press", "to_plate", "rotate", "rise", "hover", "descend", "grasp", "carry", "hold",
+              "via_above", "via_lower")
+    supports_via = True
     gain = 15.0
     hover_height = 0.03
     grasp_steps = 3
@@ -73,13 +76,17 @@ class FetchPickAndPlaceTeacher(ScriptedTeacher):
         OPEN = self._open(fingers)  # noqa: N806
         phase = self._in_phase(i)
         if phase == "start":
-            if self.has_button and obj[2] < self.top[2] - 0.1:
+            if self.via_target(i, obj) is not None:
+                phase = "via_above"
+            elif self.has_button and obj[2] < self.top[2] - 0.1:
                 phase = "press"
             elif self.has_platform and np.linalg.norm((obj - self.center)[:2]) > 0.1:
                 phase = "to_plate"
             else:
                 phase = "rise"
             self._set_phase(i, phase)
+        if phase in ("via_above", "via_lower"):
+            return self._via(i, grip, obj, goal, obs)
         if phase == "press":
             if obj[2] > self.top[2] - 0.1:  # the object appeared
                 self._set_phase(i, "rise")
@@ -125,6 +132,25 @@ class FetchPickAndPlaceTeacher(ScriptedTeacher):
                 self._set_phase(i, "hold")
             return np.r_[_move(grip + (goal - obj), grip, self.gain), CLOSE]
         raise RuntimeError(f"unknown phase {phase}")
+
+    def _via(self, i: int, grip: np.ndarray, obj: np.ndarray, goal: np.ndarray, obs: np.ndarray) -> np.ndarray:
+        """Go above the via point, lower onto it (fingers closed), then start the task proper."""
+        via = self.via_target(i, obj)
+        mem = self._memory
+        mem["count"][i] += 1
+        if self._in_phase(i) == "via_lower" and abs(via[2] - grip[2]) < 0.008 or mem["count"][i] > self.via_max_steps:
+            mem["count"][i] = 0
+            mem["via_on"][i] = False
+            self._set_phase(i, "press" if self.has_button and obj[2] < self.top[2] - 0.1 else "rise")
+            return self._act(i, obs, goal)
+        if self._in_phase(i) == "via_lower":
+            return np.r_[_move(via, grip, self.gain), CLOSE]
+        target = via + [0.0, 0.0, 0.06]
+        if np.linalg.norm((target - grip)[:2]) < 0.01:
+            self._set_phase(i, "via_lower")
+        if grip[2] < obj[2] + 0.045 and np.linalg.norm((target - grip)[:2]) > 0.02:
+            return np.r_[0.0, 0.0, 1.0, CLOSE]  # clear the object before moving sideways
+        return np.r_[_move(target, grip, self.gain), CLOSE]
 
     def _rotate(self, i: int, grip: np.ndarray, obj: np.ndarray) -> np.ndarray:
         moved = np.linalg.norm(obj - self._memory["last_obj"][i])

@@ -59,7 +59,8 @@ class YumiConstrainedTeacher(ScriptedTeacher):
         True
     """
 
-    phases = ("start", "press", "to_plate", "rotate", "approach", "squeeze", "carry", "hold")
+    phases = ("start", "press", "to_plate", "rotate", "approach", "squeeze", "carry", "hold", "via_above", "via_lower")
+    supports_via = True
     gain = 10.0
     lead = 0.5  # fraction of the last step's motion by which the command leads the measured position
     max_speed = 0.8  # |action| while travelling (1 m/s)
@@ -130,13 +131,17 @@ class YumiConstrainedTeacher(ScriptedTeacher):
         """One step of the phase machine: (grasp-centre motion in action units (3,), commanded gap [m])."""
         phase = self._in_phase(i)
         if phase == "start":
-            if self.has_button and obj[2] < self.top[2] - 0.1:
+            if self.via_target(i, obj) is not None:
+                phase = "via_above"
+            elif self.has_button and obj[2] < self.top[2] - 0.1:
                 phase = "press"
             elif self.has_platform and np.linalg.norm((obj - self.center)[:2]) > 0.12:
                 phase = "to_plate"
             else:
                 phase = "approach"
             self._set_phase(i, phase)
+        if phase in ("via_above", "via_lower"):
+            return self._via(i, grasp, gap, obj, goal)
         if phase == "press":
             if obj[2] > self.top[2] - 0.1:  # the object appeared
                 self._set_phase(i, "approach")
@@ -165,6 +170,26 @@ class YumiConstrainedTeacher(ScriptedTeacher):
                     dest[:2] = obj[:2]
             return self._toward(dest - rel, grasp, self.carry_speed), self.squeeze_gap
         raise RuntimeError(f"unknown phase {phase}")
+
+    def _via(self, i: int, grasp: np.ndarray, gap: float, obj: np.ndarray,
+             goal: np.ndarray) -> tuple[np.ndarray, float]:
+        """Go above the via point, lower onto it (grippers at the squeeze gap), then start the task proper."""
+        via = self.via_target(i, obj)
+        mem = self._memory
+        mem["count"][i] += 1
+        if self._in_phase(i) == "via_lower" and abs(via[2] - grasp[2]) < 0.008 or mem["count"][i] > self.via_max_steps:
+            mem["count"][i] = 0
+            mem["via_on"][i] = False
+            self._set_phase(i, "press" if self.has_button and obj[2] < self.top[2] - 0.1 else "approach")
+            return self.plan(i, grasp, gap, obj, goal)
+        if self._in_phase(i) == "via_lower":
+            return self._toward(via, grasp, self.max_speed), self.squeeze_gap
+        target = via + [0.0, 0.0, self.hover]
+        if np.linalg.norm((target - grasp)[:2]) < 0.01:
+            self._set_phase(i, "via_lower")
+        if grasp[2] < obj[2] + 0.6 * self.hover and np.linalg.norm((target - grasp)[:2]) > 0.02:
+            target = np.r_[grasp[:2], obj[2] + self.hover]  # clear the object before moving sideways
+        return self._toward(target, grasp, self.max_speed), self.squeeze_gap
 
     def _approach(self, i: int, grasp: np.ndarray, gap: float, obj: np.ndarray) -> tuple[np.ndarray, float]:
         lateral = float(np.linalg.norm((obj - grasp)[:2]))
