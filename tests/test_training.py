@@ -76,11 +76,11 @@ def _same(a, b) -> bool:
     return a == b
 
 
-def test_tbc_levers_demos_pretrain_guide(tmp_path):
+def _scripted_demo():
+    """One scripted FetchPush episode as a DemoSet (stands in for a translated demo)."""
     import gymnasium as gym
 
-    from tbc.models import PairedAutoencoder
-    from tbc.pipeline import DemoSet, build_translator, make_demo_buffer
+    from tbc.pipeline import DemoSet
     from tbc.pipeline.transfer import _to_transitions
     from tbc.teachers import make_teacher
 
@@ -88,16 +88,45 @@ def test_tbc_levers_demos_pretrain_guide(tmp_path):
     teacher = make_teacher(env)
     obs, _ = env.reset(seed=0)
     rows, done, first = [], False, True
-    while not done:  # one scripted episode on the student env stands in for a translated demo
+    while not done:
         action = teacher.act(obs, first=first).astype("float32")
         nxt, r, term, trunc, _ = env.step(action)
         done, first = term or trunc, False
         rows.append((obs, action, r, nxt, term, done))
         obs = nxt
-    demos = DemoSet(_to_transitions(rows), 1, 1, len(rows))
+    return DemoSet(_to_transitions(rows), 1, 1, len(rows))
+
+
+def test_bc_pretraining_clones_the_demos(tmp_path):
+    from tbc.pipeline import make_demo_buffer
+
+    demos = _scripted_demo()
+    td = demos.transitions.select("observation", "desired_goal").clone()
+    untrained = demos.transitions["action"].pow(2).sum(-1).mean().item()  # error of a zero action
+    err = {}
+    for mode in ("bc", "ddpg_bc"):
+        cfg = {**TINY, "total_frames": 50, "checkpoint_every": 0, "demo_batch_size": 16, "pretrain_updates": 300,
+               "pretrain_actor": mode, "eval_every": 1000, "eval_episodes": 1, "actor_lr": 3e-3}
+        res = train_ddpg(cfg, tmp_path / mode, demo_buffer=make_demo_buffer(demos, batch_size=16), progress=False)
+        with torch.no_grad():
+            err[mode] = (res.actor(td)["action"] - demos.transitions["action"]).pow(2).sum(-1).mean().item()
+    # plain cloning fits the one demonstrated episode (one online cycle of 4 updates came after it); the
+    # online loss, whose DDPG term follows an untrained critic, fits it worse
+    assert err["bc"] < 0.25 * untrained, (err, untrained)
+    assert err["bc"] < err["ddpg_bc"], err
+    with pytest.raises(ValueError, match="pretrain_actor"):
+        DDPGConfig.from_dict({**cfg, "pretrain_actor": "bcq"})
+
+
+def test_tbc_levers_demos_pretrain_guide(tmp_path):
+    from tbc.models import PairedAutoencoder
+    from tbc.pipeline import build_translator, make_demo_buffer
+
+    env_id = "tbc/FetchPush-v0"
+    demos = _scripted_demo()
     ae = PairedAutoencoder(28, 28)
     ae.fit_scalers(torch.randn(32, 28), torch.randn(32, 28))
-    guide = build_translator("tbc/FetchPush-v0", "tbc/FetchPush-v0", ae).run
+    guide = build_translator(env_id, env_id, ae).run
     cfg = {**TINY, "total_frames": 200, "checkpoint_every": 0, "demo_batch_size": 8, "pretrain_updates": 3,
            "guide_cycles": 1, "bc_schedule": "linear", "bc_final": 0.0, "bc_steps": 8}
     res = train_ddpg(cfg, tmp_path, demo_buffer=make_demo_buffer(demos, batch_size=8), demo_frames=demos.student_steps,

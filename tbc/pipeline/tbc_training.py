@@ -84,6 +84,7 @@ def tbc_config(
     bc_coef: float = 1.0,
     anneal_fraction: float = 0.5,
     pretrain_updates: int = 1000,
+    pretrain_actor: str = "ddpg_bc",
     guide_cycles: int = 0,
     q_filter: bool = True,
     **overrides: Any,
@@ -99,6 +100,8 @@ def tbc_config(
         anneal_fraction: Share of the run's updates over which the BC weight falls linearly to 0 (the thesis
             kept it constant, which biased the policy to the demonstrated states).
         pretrain_updates: Updates on demo batches alone before any interaction.
+        pretrain_actor: ``"ddpg_bc"`` (the online loss) or ``"bc"`` (plain behaviour cloning of the demos
+            while the critic pre-trains; see :class:`~tbc.training.DDPGConfig`).
         guide_cycles: Early cycles with one extra episode driven by the translated teacher.
         q_filter: Clone a demo action only where the critic prefers it to the policy's.
         **overrides: Any other :class:`~tbc.training.DDPGConfig` field.
@@ -123,7 +126,7 @@ def tbc_config(
     return DDPGConfig.from_dict({
         **base.to_dict(), "seed": seed, "demo_batch_size": demo_batch_size, "bc_coef": bc_coef,
         "bc_final": 0.0, "bc_schedule": "linear", "bc_steps": bc_steps, "pretrain_updates": pretrain_updates,
-        "guide_cycles": guide_cycles, "q_filter": q_filter, **overrides,
+        "pretrain_actor": pretrain_actor, "guide_cycles": guide_cycles, "q_filter": q_filter, **overrides,
     })
 
 

@@ -46,6 +46,10 @@ class DDPGConfig:
         bc_steps: Updates over which the BC weight anneals.
         q_filter: Clone demo actions only where the critic prefers them.
         pretrain_updates: Updates on demo batches alone (critic and BC) before any interaction.
+        pretrain_actor: How the actor learns during those updates: ``"ddpg_bc"`` (the online loss: DDPG
+            actor loss plus Q-filtered BC, as the critic is still untrained the filter is close to random)
+            or ``"bc"`` (plain behaviour cloning of every demo action; the critic learns by TD as before,
+            with a target update every ``updates_per_cycle`` updates).
         guide_cycles: For this many first cycles, one extra episode per cycle is driven by the translated
             teacher (``guide`` argument of :func:`~tbc.training.train_ddpg`); its steps count as frames.
         make_kwargs: Extra keyword arguments for the env.
@@ -97,6 +101,7 @@ class DDPGConfig:
     bc_steps: int = 1
     q_filter: bool = True
     pretrain_updates: int = 0
+    pretrain_actor: str = "ddpg_bc"
     guide_cycles: int = 0
     make_kwargs: dict[str, Any] = field(default_factory=dict)
     device: str = "auto"
@@ -148,6 +153,8 @@ class DDPGConfig:
             raise ValueError(f"DDPGConfig.gamma must be in [0, 1), got {self.gamma!r}")
         if self.batch_size > self.buffer_size:
             raise ValueError(f"DDPGConfig.batch_size ({self.batch_size}) must not exceed buffer_size ({self.buffer_size})")
+        if self.pretrain_actor not in ("ddpg_bc", "bc"):
+            raise ValueError(f"DDPGConfig.pretrain_actor must be 'ddpg_bc' or 'bc', got {self.pretrain_actor!r}")
         if self.bc_schedule not in ("constant", "linear", "exponential"):
             raise ValueError(f"DDPGConfig.bc_schedule must be 'constant', 'linear' or 'exponential', got {self.bc_schedule!r}")
         if not _DEVICE.fullmatch(self.device):

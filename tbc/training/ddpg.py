@@ -20,6 +20,7 @@ import os
 import random
 import tempfile
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -259,10 +260,18 @@ def train_ddpg(
 
     if frames == 0 and cycle == 0 and cfg.pretrain_updates:
         ac.update_normalizers(demo_buffer[:])  # statistics of the demonstrated states
-        for _ in range(cfg.pretrain_updates):
-            sample = demo_buffer.sample().to(device)
+        for k in range(cfg.pretrain_updates):  # "bc" pretrains on full batches, "ddpg_bc" on demo batches
+            with warnings.catch_warnings():  # a sample size other than the buffer's is intended here
+                warnings.filterwarnings("ignore", message="Got conflicting batch_sizes")
+                sample = demo_buffer.sample(cfg.batch_size) if cfg.pretrain_actor == "bc" else demo_buffer.sample()
+            sample = sample.to(device)
             sample.set("is_demo", torch.ones(sample.shape, dtype=torch.bool, device=sample.device))
-            _update(loss, optim_actor, optim_critic, sample)
+            if cfg.pretrain_actor == "bc":
+                _bc_update(loss, ac.actor, optim_actor, optim_critic, sample)
+                if (k + 1) % cfg.updates_per_cycle == 0:
+                    updater.step()
+            else:
+                _update(loss, optim_actor, optim_critic, sample)
         updater.step()
 
     logger = CSVLogger(exp_name="ddpg", log_dir=str(out))
@@ -343,6 +352,18 @@ def _update(loss, optim_actor, optim_critic, sample):
     optim_critic.step()
     loss.bc_schedule.step()
     return stats
+
+
+def _bc_update(loss, actor, optim_actor, optim_critic, sample):
+    """One pretraining step: TD for the critic, plain (unfiltered) behaviour cloning for the actor."""
+    loss_value, _ = loss.loss_value(sample)
+    td = actor(sample.select(*actor.in_keys).clone())
+    loss_bc = (td.get("action") - sample.get("action")).pow(2).sum(-1).mean()
+    optim_actor.zero_grad(set_to_none=True)
+    optim_critic.zero_grad(set_to_none=True)
+    (loss_value + loss_bc).backward()
+    optim_actor.step()
+    optim_critic.step()
 
 
 def _plot_curve(curve: list[list[float]], path: Path, *, title: str) -> None:
