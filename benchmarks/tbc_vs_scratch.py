@@ -35,7 +35,7 @@ def _task_root(teacher: str, student: str, task: str) -> Path:
 
 
 def run_one(job: tuple) -> str:
-    kind, seed, teacher, student, task, model_path, frames, scratch_frames, common, overrides, variant = job
+    kind, seed, teacher, student, task, model_path, frames, scratch_frames, common, overrides, variant, demo_set = job
     import tbc
 
     tbc.limit_threads(1)
@@ -48,7 +48,7 @@ def run_one(job: tuple) -> str:
     student_id = f"tbc/{student}{task}-v0"
     out = root / (kind if variant is None or kind != "tbc" else f"tbc_{variant}") / f"seed{seed}"
     if kind == "tbc":
-        demos = DemoSet.load(root / "demos.pt")
+        demos = DemoSet.load(root / f"{demo_set}.pt")
         cfg = tbc_config(student_id, total_frames=frames, seed=seed, **common, **overrides)
         translator = None
         if cfg.guide_cycles:
@@ -84,8 +84,8 @@ def merge(teacher: str, student: str, tasks: list[str]) -> dict:
     for task in tasks:
         root = _task_root(teacher, student, task)
         env_id = f"tbc/{student}{task}-v0"
-        if (root / "demos.json").exists():
-            demo_info[env_id] = json.loads((root / "demos.json").read_text())
+        for f in sorted(root.glob("demos*.json")):  # demos.json, and the named sets of --demo-set
+            demo_info[env_id if f.stem == "demos" else f"{env_id}:{f.stem}"] = json.loads(f.read_text())
         per_kind: dict[str, list] = {p.name: [] for p in sorted(root.glob("*")) if p.is_dir()}
         for kind in per_kind:
             for run in sorted((root / kind).glob("seed*")):
@@ -162,7 +162,8 @@ def _plot(curves: dict, dist: dict, path: Path) -> None:
     plt.close(fig)
 
 
-def make_demos(teacher: str, student: str, task: str, model_path: Path, attempts: int, seed: int, keep: str) -> None:
+def make_demos(teacher: str, student: str, task: str, model_path: Path, attempts: int, seed: int, keep: str,
+               name: str = "demos") -> None:
     import tbc
 
     tbc.limit_threads(1)
@@ -172,16 +173,16 @@ def make_demos(teacher: str, student: str, task: str, model_path: Path, attempts
 
     root = _task_root(teacher, student, task)
     root.mkdir(parents=True, exist_ok=True)
-    if (root / "demos.pt").exists():
+    if (root / f"{name}.pt").exists():
         return
     tr = build_translator(f"tbc/{teacher}{task}-v0", f"tbc/{student}{task}-v0", PairedAutoencoder.load(model_path))
     demos = collect_translated_demos(tr, attempts, seed=seed, keep=keep)
-    demos.save(root / "demos.pt")
+    demos.save(root / f"{name}.pt")
     td = demos.transitions
     ends = td["next", "done"].squeeze(-1).nonzero().squeeze(-1)
     reward_last = td["next", "reward"].squeeze(-1)[ends]
     n_success = int((reward_last == 0).sum())
-    (root / "demos.json").write_text(json.dumps({
+    (root / f"{name}.json").write_text(json.dumps({
         "model": str(model_path), "keep": keep, "attempts": demos.attempts, "episodes": demos.episodes,
         "successful_episodes": n_success, "student_steps": demos.student_steps, "seed": seed,
         "zero_shot_success": n_success / demos.attempts if keep != "success" else demos.success_rate}, indent=2))
@@ -209,6 +210,8 @@ def main() -> None:
     parser.add_argument("--kinds", nargs="+", default=["tbc", "scratch"], choices=["tbc", "scratch"])
     parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="TBC config overrides (JSON values)")
     parser.add_argument("--variant", default=None, help="ablation name: TBC runs go to tbc_<variant>/")
+    parser.add_argument("--demo-set", default="demos",
+                        help="name of the demo set (runs/tbc/<pair>/<task>/<name>.pt): one per model / keep rule")
     parser.add_argument("--merge-only", action="store_true")
     args = parser.parse_args()
     if not args.merge_only:
@@ -221,9 +224,12 @@ def main() -> None:
         common = {"eval_every": args.eval_every, "eval_episodes": args.eval_episodes,
                   "checkpoint_every": args.eval_every}
         for task in args.tasks if "tbc" in args.kinds else []:
-            make_demos(args.teacher, args.student, task, args.model, args.demo_attempts, args.demo_seed, args.keep)
+            if not args.demo_set.startswith("demos"):
+                parser.error(f"--demo-set must start with 'demos', got {args.demo_set!r}")
+            make_demos(args.teacher, args.student, task, args.model, args.demo_attempts, args.demo_seed, args.keep,
+                       args.demo_set)
         jobs = [(kind, seed, args.teacher, args.student, task, str(args.model), args.frames, args.scratch_frames, common,
-                 overrides, args.variant) for task in args.tasks for seed in args.seeds for kind in args.kinds]
+                 overrides, args.variant, args.demo_set) for task in args.tasks for seed in args.seeds for kind in args.kinds]
         # SIGTERM must reach the workers too: SystemExit leaves the with block, whose exit terminates the pool
         signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
         with mp.get_context("spawn").Pool(min(args.jobs, len(jobs)), maxtasksperchild=1) as pool:

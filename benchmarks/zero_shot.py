@@ -38,6 +38,8 @@ def main() -> None:
                         help="Fetch teacher start heights sampled per twin episode (robot_kwargs start_height)")
     parser.add_argument("--via-prob", type=float, default=0.0,
                         help="share of twin episodes that first visit a random via point beside the object")
+    parser.add_argument("--hidden", type=int, nargs="+", default=[60, 60], help="autoencoder hidden widths")
+    parser.add_argument("--latent", type=int, default=15, help="shared latent size")
     parser.add_argument("--name", default="zero_shot", help="results/<name>.json")
     args = parser.parse_args()
     tbc.limit_threads(1)
@@ -58,9 +60,12 @@ def main() -> None:
                                       n_episodes=args.twins, seed=args.seed, workers=args.workers, chunk_size=50,
                                       teacher_kwargs=teacher_kwargs, via_prob=args.via_prob),
                            twins_dir)
-    cfg = SharedSpaceConfig(cycles=args.cycles, epochs_per_cycle=args.epochs, lr=args.lr, seed=args.seed)
+    cfg = SharedSpaceConfig(cycles=args.cycles, epochs_per_cycle=args.epochs, lr=args.lr, seed=args.seed,
+                            hidden=tuple(args.hidden), latent_dim=args.latent)
     root.mkdir(parents=True, exist_ok=True)
-    model_path = root / f"ae_c{args.cycles}_e{args.epochs}_lr{args.lr:g}_s{args.seed}.pt"
+    arch = "" if (args.hidden, args.latent) == ([60, 60], 15) else \
+        f"_h{'-'.join(map(str, args.hidden))}_z{args.latent}"
+    model_path = root / f"ae_c{args.cycles}_e{args.epochs}_lr{args.lr:g}_s{args.seed}{arch}.pt"
     if model_path.exists():  # same twins and settings: reuse the trained model and its history
         from tbc.models import PairedAutoencoder
 
@@ -80,6 +85,7 @@ def main() -> None:
     write_result(args.name, seeds=[args.seed], metrics=metrics,
                  extra={"twins": args.twins, "shared_space": json.loads(json.dumps(dataclasses.asdict(cfg), default=str)),
                         "tracking_gain": tr.tracker.gain, "teacher_kwargs": teacher_kwargs,
+                        "via_prob": args.via_prob, "model": str(model_path),
                         "history": json.loads(json.dumps(history, default=float)), "episodes": args.episodes})
 
 
