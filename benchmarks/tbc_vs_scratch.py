@@ -35,7 +35,10 @@ def _task_root(teacher: str, student: str, task: str) -> Path:
 
 
 def run_one(job: tuple) -> str:
-    kind, seed, teacher, student, task, model_path, frames, scratch_frames, common, overrides, variant, demo_set = job
+    (kind, seed, teacher, student, task, model_path, frames, scratch_frames, common, overrides, variant, demo_set,
+     extend_from) = job
+    import dataclasses
+
     import tbc
 
     tbc.limit_threads(1)
@@ -49,11 +52,12 @@ def run_one(job: tuple) -> str:
     out = root / (kind if variant is None or kind != "tbc" else f"tbc_{variant}") / f"seed{seed}"
     if kind == "tbc":
         demos = DemoSet.load(root / f"{demo_set}.pt")
-        cfg = tbc_config(student_id, total_frames=frames, seed=seed, **common, **overrides)
+        cfg = tbc_config(student_id, total_frames=extend_from or frames, seed=seed, **common, **overrides)
+        cfg = dataclasses.replace(cfg, total_frames=frames)  # an extended run keeps its original BC schedule
         translator = None
         if cfg.guide_cycles:
             translator = build_translator(f"tbc/{teacher}{task}-v0", student_id, PairedAutoencoder.load(model_path))
-        train_tbc(cfg, demos, out, translator=translator, progress=False)
+        train_tbc(cfg, demos, out, translator=translator, progress=False, extend=extend_from is not None)
     else:
         if scratch_frames is None:
             scratch_frames = frames + DemoSet.load(root / "demos.pt").student_steps
@@ -212,6 +216,9 @@ def main() -> None:
     parser.add_argument("--variant", default=None, help="ablation name: TBC runs go to tbc_<variant>/")
     parser.add_argument("--demo-set", default="demos",
                         help="name of the demo set (runs/tbc/<pair>/<task>/<name>.pt): one per model / keep rule")
+    parser.add_argument("--extend-from", type=int, default=None, metavar="FRAMES",
+                        help="train finished TBC runs of FRAMES online frames further, to --frames (their BC "
+                             "schedule, set by FRAMES, unchanged)")
     parser.add_argument("--merge-only", action="store_true")
     args = parser.parse_args()
     if not args.merge_only:
@@ -229,7 +236,7 @@ def main() -> None:
             make_demos(args.teacher, args.student, task, args.model, args.demo_attempts, args.demo_seed, args.keep,
                        args.demo_set)
         jobs = [(kind, seed, args.teacher, args.student, task, str(args.model), args.frames, args.scratch_frames, common,
-                 overrides, args.variant, args.demo_set) for task in args.tasks for seed in args.seeds for kind in args.kinds]
+                 overrides, args.variant, args.demo_set, args.extend_from) for task in args.tasks for seed in args.seeds for kind in args.kinds]
         # SIGTERM must reach the workers too: SystemExit leaves the with block, whose exit terminates the pool
         signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
         with mp.get_context("spawn").Pool(min(args.jobs, len(jobs)), maxtasksperchild=1) as pool:

@@ -136,3 +136,16 @@ def test_tbc_levers_demos_pretrain_guide(tmp_path):
     assert res.curve[0][0] == demos.student_steps  # the x axis starts after the demo budget
     with pytest.raises(ValueError, match="needs a guide"):
         train_ddpg({**cfg, "demo_batch_size": 0, "pretrain_updates": 0}, tmp_path / "x", progress=False)
+
+
+def test_extend_a_finished_run(tmp_path):
+    cfg = {**TINY, "total_frames": 200, "eval_every": 100, "checkpoint_every": 0}
+    first = train_ddpg(cfg, tmp_path, progress=False)
+    assert first.frames == 200 and [x for x, _ in first.curve] == [0, 100, 200]
+    with pytest.raises(ValueError, match="different config"):
+        train_ddpg({**cfg, "total_frames": 300}, tmp_path, progress=False)
+    with pytest.raises(ValueError, match="different config"):  # only total_frames may differ
+        train_ddpg({**cfg, "total_frames": 300, "batch_size": 16}, tmp_path, progress=False, extend=True)
+    more = train_ddpg({**cfg, "total_frames": 300}, tmp_path, progress=False, extend=True)
+    assert more.frames == 300
+    assert more.curve[:3] == first.curve and [x for x, _ in more.curve] == [0, 100, 200, 300]

@@ -131,7 +131,7 @@ def tbc_config(
 
 
 def train_tbc(config, demos: DemoSet, out_dir: str | Path, *, translator: Translator | None = None,
-              progress: bool = True):
+              progress: bool = True, extend: bool = False):
     """Train the student with DDPG + HER + BC from ``demos`` (see :func:`tbc_config`).
 
     Args:
@@ -142,6 +142,7 @@ def train_tbc(config, demos: DemoSet, out_dir: str | Path, *, translator: Transl
         translator: Needed when ``config.guide_cycles > 0``: its :meth:`~tbc.pipeline.Translator.run`
             drives the guided episodes.
         progress: Show a progress bar.
+        extend: Train a finished run further (see :func:`~tbc.training.train_ddpg`).
 
     Returns:
         The :class:`~tbc.training.TrainResult`.
@@ -170,4 +171,4 @@ def train_tbc(config, demos: DemoSet, out_dir: str | Path, *, translator: Transl
         raise ValueError("DDPGConfig.guide_cycles > 0 needs a translator")
     buffer = make_demo_buffer(demos, batch_size=config.demo_batch_size, her_ratio=config.her_ratio)
     return train_ddpg(config, out_dir, demo_buffer=buffer, demo_frames=demos.student_steps,
-                      guide=None if translator is None else translator.run, progress=progress)
+                      guide=None if translator is None else translator.run, progress=progress, extend=extend)

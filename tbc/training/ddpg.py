@@ -110,12 +110,19 @@ def _set_rng_state(state: dict[str, Any]) -> None:
         torch.cuda.set_rng_state_all([s.cpu() for s in state["cuda"]])
 
 
-def _same_config(saved: dict[str, Any], cfg: DDPGConfig) -> bool:
-    """Whether a saved config dict is ``cfg`` (fields added since it was saved take their defaults)."""
+def _same_config(saved: dict[str, Any], cfg: DDPGConfig, *, extend: bool = False) -> bool:
+    """Whether a saved config dict is ``cfg`` (fields added since it was saved take their defaults).
+
+    With ``extend``, a saved config that differs only by a smaller ``total_frames`` also matches.
+    """
     try:
-        return DDPGConfig.from_dict(saved).to_dict() == cfg.to_dict()
+        old = DDPGConfig.from_dict(saved).to_dict()
     except (TypeError, ValueError):
         return False
+    new = cfg.to_dict()
+    if extend and old["total_frames"] <= new["total_frames"]:
+        old["total_frames"] = new["total_frames"]
+    return old == new
 
 
 def _build(cfg: DDPGConfig, env, device: torch.device | None = None):
@@ -154,6 +161,7 @@ def train_ddpg(
     demo_frames: int = 0,
     guide: Any = None,
     progress: bool = True,
+    extend: bool = False,
 ) -> TrainResult:
     """Train DDPG + HER (+ BC on ``demo_buffer``) and write logs, checkpoints and a curve to ``out_dir``.
 
@@ -169,6 +177,8 @@ def train_ddpg(
         guide: ``seed -> episode`` with ``.transitions`` and ``.steps`` (e.g. ``Translator.run``): with
             ``config.guide_cycles > 0`` it adds one guided episode per early cycle to the agent buffer.
         progress: Show a tqdm bar.
+        extend: Continue a run in ``out_dir`` whose config differs only by a smaller ``total_frames`` (a
+            finished run trained further; every other field, the BC schedule included, must match).
 
     Returns:
         A :class:`TrainResult`.
@@ -209,7 +219,7 @@ def train_ddpg(
             saved_cfg = json.loads(cfg_path.read_text())
         except (json.JSONDecodeError, UnicodeDecodeError) as err:
             raise ValueError(f"{cfg_path}: unreadable run config ({err})") from err
-        if not _same_config(saved_cfg, cfg):
+        if not _same_config(saved_cfg, cfg, extend=extend):
             raise ValueError(f"{out} holds a run with a different config; use another out_dir")
     _atomic_write_text(json.dumps(cfg.to_dict(), indent=2), cfg_path)
 
@@ -248,7 +258,7 @@ def train_ddpg(
         except Exception as err:  # noqa: BLE001 - name the file
             raise ValueError(f"{ckpt_path}: unreadable checkpoint ({err})") from err
         _check_checkpoint(state, ckpt_path)
-        if not _same_config(state.get("config") or {}, cfg):
+        if not _same_config(state.get("config") or {}, cfg, extend=extend):
             raise ValueError(f"{ckpt_path}: checkpoint of a different config")
         loss.load_state_dict(state["loss"])
         optim_actor.load_state_dict(state["optim_actor"])
