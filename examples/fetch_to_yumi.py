@@ -38,7 +38,13 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--preset", choices=sorted(PRESETS), default=None, help="overrides --quick")
     parser.add_argument("--out", type=Path, default=Path("runs/fetch_to_yumi"))
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--via-prob", type=float, default=None,
+                        help="share of twin episodes with a via point beside the object (default: 0.5 for a Push "
+                             "target task, where it nearly tripled zero-shot success, else 0; the Shadow Hand's "
+                             "teachers have no via points)")
     args = parser.parse_args(argv)
+    if args.via_prob is None:
+        args.via_prob = 0.5 if args.task.startswith("Push") and "Hand" not in (args.teacher, args.student) else 0.0
     tbc.limit_threads(1)
     from tbc.data import TwinConfig, generate_twins
     from tbc.envs import ENV_IDS
@@ -65,7 +71,8 @@ def main(argv: list[str] | None = None) -> dict:
 
     print("[1/6] twin dataset")
     twins = generate_twins(TwinConfig(ids["proxy_teacher"], ids["proxy_student"], n_episodes=p["twins"],
-                                      seed=args.seed, chunk_size=min(50, p["twins"])), out / "twins")
+                                      seed=args.seed, chunk_size=min(50, p["twins"]), via_prob=args.via_prob),
+                           out / "twins")
     print(f"      {len(twins)} episodes, rejection rate {twins.meta['rejection_rate']:.2f}")
 
     print("[2/6] shared space")
