@@ -25,7 +25,7 @@ PRESETS = {
     "quick": {"twins": 60, "cycles": 2, "epochs": 30, "lr": 1e-3, "demos": 5, "frames": 3_000, "eval_every": 1_500,
               "eval_episodes": 10, "zero_shot_episodes": 10, "pretrain": 200},
     "full": {"twins": 5_000, "cycles": 12, "epochs": 80, "lr": 1e-4, "demos": 100, "frames": 1_000_000,
-             "eval_every": 20_000, "eval_episodes": 100, "zero_shot_episodes": 300, "pretrain": 1000},
+             "eval_every": 20_000, "eval_episodes": 100, "zero_shot_episodes": 300, "pretrain": 3000},
 }
 
 
@@ -104,7 +104,7 @@ def main(argv: list[str] | None = None) -> dict:
 
     common = {"seed": args.seed, "eval_every": p["eval_every"], "eval_episodes": p["eval_episodes"],
               "checkpoint_every": p["eval_every"]}
-    print("[5/6] TBC (DDPG + HER + annealed, Q-filtered BC from the translated demos)")
+    print("[5/6] TBC (BC pre-training, then DDPG + HER + annealed BC from the translated demos)")
     tbc_cfg = tbc_config(ids["target_student"], total_frames=p["frames"], demo_batch_size=128,
                          pretrain_updates=p["pretrain"], **common)
     tbc_run = train_tbc(tbc_cfg, demos, out / "tbc")

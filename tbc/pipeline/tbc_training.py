@@ -81,15 +81,20 @@ def tbc_config(
     total_frames: int,
     seed: int = 0,
     demo_batch_size: int = 64,
-    bc_coef: float = 1.0,
-    anneal_fraction: float = 0.5,
-    pretrain_updates: int = 1000,
-    pretrain_actor: str = "ddpg_bc",
+    bc_coef: float = 10.0,
+    anneal_fraction: float = 0.4,
+    pretrain_updates: int = 3000,
+    pretrain_actor: str = "bc",
     guide_cycles: int = 0,
-    q_filter: bool = True,
+    q_filter: bool = False,
     **overrides: Any,
 ):
     """The :class:`~tbc.training.DDPGConfig` of a TBC run.
+
+    The defaults are those of the best measured run (``BENCHMARKS.md``, *TBC vs DDPG + HER from scratch*):
+    3 000 updates of plain behaviour cloning while the critic pre-trains, then a strong, unfiltered BC term
+    (weight 10) that falls linearly to 0 over the first 40 % of the updates. A Q-filter with a young critic
+    undoes the cloning (``benchmarks/bc_pretraining.py``); ``q_filter=True`` turns it on.
 
     Args:
         env_id: The student's target-task env id.
@@ -112,8 +117,8 @@ def tbc_config(
     Example:
         >>> from tbc.pipeline.tbc_training import tbc_config
         >>> cfg = tbc_config("tbc/YumiConstrainedPush-v0", total_frames=10_000)
-        >>> cfg.bc_schedule, cfg.bc_steps, cfg.demo_batch_size
-        ('linear', 2000, 64)
+        >>> cfg.bc_schedule, cfg.bc_steps, cfg.demo_batch_size, cfg.pretrain_actor, cfg.q_filter
+        ('linear', 1600, 64, 'bc', False)
     """
     from tbc.training import DDPGConfig
 
@@ -161,7 +166,7 @@ def train_tbc(config, demos: DemoSet, out_dir: str | Path, *, translator: Transl
         >>> demos = generate_demos(tr, 1, max_attempts=200, progress=False)  # doctest: +SKIP
         >>> cfg = tbc_config("tbc/FetchPickAndPlace-v0", total_frames=200, eval_every=100, eval_episodes=2)
         >>> cfg.pretrain_updates
-        1000
+        3000
     """
     from tbc.training import train_ddpg
 
