@@ -6,9 +6,8 @@ must raise the documented ``ValueError`` without touching the simulation, and a 
 (joint velocities set to 1e12) that must be flagged ``info["sim_unstable"]`` and end the episode
 (``truncated``). After every step no observation entry is NaN/inf and the reward is finite.
 
-The default length is ``TBC_FUZZ_STEPS=1000`` steps per env (about 15 s for all 20 envs on the 2-core
-CI machine); the full issue-#10 run is ``TBC_FUZZ_STEPS=20000 pytest tests/test_reliability_fuzz.py``
-(221 s measured for all 20 envs, one process, on the loaded 2-core machine).
+The default length is issue #10's 20 000 steps per env (about 250 s of CPU for all 20 envs, one process,
+on the 2-core machine); ``TBC_FUZZ_STEPS=1000 pytest tests/test_reliability_fuzz.py`` is a quick run.
 """
 
 from __future__ import annotations
@@ -23,7 +22,7 @@ import pytest
 import tbc.envs  # noqa: F401  (registers the ids)
 from tbc.envs import ENV_IDS, REGISTRY
 
-FUZZ_STEPS = int(os.environ.get("TBC_FUZZ_STEPS", "1000"))
+FUZZ_STEPS = int(os.environ.get("TBC_FUZZ_STEPS", "20000"))
 LOCKSTEP_STEPS = 40  # extreme vs pre-clipped actions on two copies of the env
 
 
