@@ -21,7 +21,8 @@ from tbc.collectors import EnvFactory, make_collector, sync_policy_weights
 ray = pytest.importorskip("ray")
 
 torch.set_num_threads(1)
-LIMIT_S = 400  # hard bound of the module (~45 s on an idle 2-core machine; far more when it is loaded)
+LIMIT_S = 900  # hard bound of the module against a hung Ray (~45 s on an idle 2-core machine; it ran past
+# 400 s with five training processes beside it)
 STEPS = 50
 CFG = {"env_id": "tbc/FetchPush-v0", "total_frames": 3 * 2 * STEPS, "episodes_per_cycle": 2, "updates_per_cycle": 4,
        "batch_size": 32, "buffer_size": 1000, "hidden": [32, 32], "eval_every": 10_000, "eval_episodes": 1,
