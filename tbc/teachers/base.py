@@ -142,6 +142,21 @@ class ScriptedTeacher(TensorDictModuleBase):
             return None
         return obj + self._memory["via"][i]
 
+    def _via_progress(self, i: int, pos: np.ndarray, obj: np.ndarray) -> tuple[np.ndarray, bool] | None:
+        """One step of env ``i``'s via-point visit: ``(via point, lowering)``, or ``None`` once it is over.
+
+        The visit ends when the lowered gripper (``pos``) is at the point's height, or after ``via_max_steps``.
+        """
+        via = self.via_target(i, obj)
+        mem = self._memory
+        mem["count"][i] += 1
+        lowering = self._in_phase(i) == "via_lower"
+        if lowering and abs(via[2] - pos[2]) < 0.008 or mem["count"][i] > self.via_max_steps:
+            mem["count"][i] = 0
+            mem["via_on"][i] = False
+            return None
+        return via, lowering
+
     # -- for subclasses ----------------------------------------------------------------------
     def _reset_memory(self, mask: np.ndarray, obs: np.ndarray, goal: np.ndarray) -> None:
         """Clear per-env memory where ``mask`` (override to store more than the phase)."""

@@ -135,15 +135,12 @@ class FetchPickAndPlaceTeacher(ScriptedTeacher):
 
     def _via(self, i: int, grip: np.ndarray, obj: np.ndarray, goal: np.ndarray, obs: np.ndarray) -> np.ndarray:
         """Go above the via point, lower onto it (fingers closed), then start the task proper."""
-        via = self.via_target(i, obj)
-        mem = self._memory
-        mem["count"][i] += 1
-        if self._in_phase(i) == "via_lower" and abs(via[2] - grip[2]) < 0.008 or mem["count"][i] > self.via_max_steps:
-            mem["count"][i] = 0
-            mem["via_on"][i] = False
+        step = self._via_progress(i, grip, obj)
+        if step is None:
             self._set_phase(i, "press" if self.has_button and obj[2] < self.top[2] - 0.1 else "rise")
             return self._act(i, obs, goal)
-        if self._in_phase(i) == "via_lower":
+        via, lowering = step
+        if lowering:
             return np.r_[_move(via, grip, self.gain), CLOSE]
         target = via + [0.0, 0.0, 0.06]
         if np.linalg.norm((target - grip)[:2]) < 0.01:

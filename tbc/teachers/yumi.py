@@ -174,15 +174,12 @@ class YumiConstrainedTeacher(ScriptedTeacher):
     def _via(self, i: int, grasp: np.ndarray, gap: float, obj: np.ndarray,
              goal: np.ndarray) -> tuple[np.ndarray, float]:
         """Go above the via point, lower onto it (grippers at the squeeze gap), then start the task proper."""
-        via = self.via_target(i, obj)
-        mem = self._memory
-        mem["count"][i] += 1
-        if self._in_phase(i) == "via_lower" and abs(via[2] - grasp[2]) < 0.008 or mem["count"][i] > self.via_max_steps:
-            mem["count"][i] = 0
-            mem["via_on"][i] = False
+        step = self._via_progress(i, grasp, obj)
+        if step is None:
             self._set_phase(i, "press" if self.has_button and obj[2] < self.top[2] - 0.1 else "approach")
             return self.plan(i, grasp, gap, obj, goal)
-        if self._in_phase(i) == "via_lower":
+        via, lowering = step
+        if lowering:
             return self._toward(via, grasp, self.max_speed), self.squeeze_gap
         target = via + [0.0, 0.0, self.hover]
         if np.linalg.norm((target - grasp)[:2]) < 0.01:
