@@ -60,7 +60,7 @@ def main() -> None:
     names = {1: "twins", 2: "shared_space", 3: "zero_shot", 4: "demos", 5: "tbc", 6: "scratch"}
     ends = [t for _, t in clock.marks[1:]] + [total]
     metrics = {"total_minutes": round(total / 60, 2), "under_15_minutes": total <= 15 * 60,
-               **{f"stage_seconds/{names[k]}": round(end - t, 1) for (k, t), end in zip(clock.marks, ends)},
+               **{f"stage_seconds/{names[k]}": round(end - t, 1) for (k, t), end in zip(clock.marks, ends, strict=True)},
                "zero_shot_success": summary["zero_shot"]["success"],
                "tbc_final_success": summary["tbc_curve"][-1][1], "scratch_final_success": summary["scratch_curve"][-1][1]}
     curves = {f"tbc/{summary['ids']['target_student']}/seed{args.seed}": summary["tbc_curve"],

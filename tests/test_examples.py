@@ -96,3 +96,14 @@ def test_train_tbc_smoke_and_bad_args(tmp_path, capsys):
     with pytest.raises(SystemExit):
         mod.main([*args[:2], "--set", "demo_batch_size=-1"])
     assert "demo_batch_size" in capsys.readouterr().err
+
+
+def test_train_ppo_quick_and_bad_config(tmp_path, capsys):
+    import pytest
+
+    res = _load("train_ppo").main(["--quick", "--out", str(tmp_path / "p")])
+    assert res.frames == 4000 and [x for x, _ in res.curve] == [0, 2000, 4000]
+    assert (tmp_path / "p" / "curve.png").exists() and (tmp_path / "p" / "checkpoint.pt").exists()
+    with pytest.raises(SystemExit):
+        _load("train_ppo").main(["--set", "epoch=3"])
+    assert "unknown PPOConfig fields" in capsys.readouterr().err

@@ -9,6 +9,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium_robotics.core import GoalEnv
 
+from tbc.envs.rewards import stepped_base_terms, stepped_reward
 from tbc.envs.robot import Robot
 from tbc.envs.task_spec import TaskSpec
 from tbc.envs.tasks.base import Task
@@ -41,7 +42,9 @@ class ManipulationEnv(GoalEnv):
     Args:
         robot: The robot (actuation and robot observation).
         task: The task (object, goal, variant logic).
-        reward_type: ``"sparse"`` (0/-1) or ``"dense"`` (minus the distance).
+        reward_type: ``"sparse"`` (0/-1), ``"dense"`` (minus the distance) or ``"stepped"`` (the thesis'
+            shaped Pick & Place reward of the PPO baseline, :mod:`tbc.envs.rewards`; robots with a parallel
+            gripper and grasping tasks only; ``info`` then holds ``stepped_base`` and ``grasped``).
         distance_threshold: Success radius in metres.
         render_mode: ``None`` or ``"rgb_array"`` (offscreen; set ``MUJOCO_GL=osmesa`` or ``egl`` on servers).
         width: Render width in pixels.
@@ -72,8 +75,8 @@ class ManipulationEnv(GoalEnv):
         width: int = 480,
         height: int = 480,
     ) -> None:
-        if reward_type not in ("sparse", "dense"):
-            raise ValueError(f"reward_type must be 'sparse' or 'dense', got {reward_type!r}")
+        if reward_type not in ("sparse", "dense", "stepped"):
+            raise ValueError(f"reward_type must be 'sparse', 'dense' or 'stepped', got {reward_type!r}")
         if not distance_threshold > 0:
             raise ValueError(f"distance_threshold must be > 0, got {distance_threshold!r}")
         if render_mode not in (None, *self.metadata["render_modes"]):
@@ -90,6 +93,14 @@ class ManipulationEnv(GoalEnv):
         robot.bind(self.model, self.data)
         task.bind(self.model, self.data, robot)
         mujoco.mj_forward(self.model, self.data)
+        if reward_type == "stepped":
+            if not task.grasping:
+                raise ValueError(f"reward_type 'stepped' is a Pick & Place reward; task {task.name} does not grasp")
+            try:
+                robot.finger_opening(self.data)
+            except NotImplementedError as err:
+                raise ValueError(f"reward_type 'stepped' needs a robot with a parallel gripper: {err}") from None
+            self._robot_geoms = robot.robot_geom_mask(self.model)
         self._state_kind = mujoco.mjtState.mjSTATE_INTEGRATION
         self._initial_state = np.empty(mujoco.mj_stateSize(self.model, self._state_kind))
         mujoco.mj_getState(self.model, self.data, self._initial_state, self._state_kind)
@@ -168,6 +179,10 @@ class ManipulationEnv(GoalEnv):
         """Batched reward: works on (..., 3) arrays, as HER needs."""
         if self.reward_type == "sparse":
             return sparse_reward(achieved_goal, desired_goal, self.distance_threshold)
+        if self.reward_type == "stepped":
+            if info is None:
+                raise ValueError("reward_type 'stepped' needs the step's info (stepped_base, grasped)")
+            return stepped_reward(achieved_goal, desired_goal, info, self.distance_threshold)
         return -goal_distance(achieved_goal, desired_goal).astype(np.float32)
 
     def render(self):
@@ -202,6 +217,9 @@ class ManipulationEnv(GoalEnv):
         info = {"is_success": np.float32(d < self.distance_threshold), "sim_unstable": np.array(bool(unstable))}
         if hasattr(self.task, "pressed"):
             info["button_pressed"] = np.array(bool(self.task.pressed))
+        if self.reward_type == "stepped":
+            base, grasped = stepped_base_terms(self)
+            info["stepped_base"], info["grasped"] = np.float32(base), np.float32(grasped)
         return info
 
     def _clear_warnings(self) -> None:

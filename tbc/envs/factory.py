@@ -64,6 +64,9 @@ def reward_fn(env_id: str, **make_kwargs: Any) -> GoalReward:
 
     spec = _check_id(env_id, gym)
     kwargs = {**spec.kwargs, **make_kwargs}
+    if kwargs.get("reward_type") == "stepped":
+        raise ValueError("reward_type 'stepped' depends on the simulator state, not only on the goals: "
+                         "it has no HER reward function")
     return GoalReward(kwargs.get("distance_threshold", 0.05), kwargs.get("reward_type", "sparse"))
 
 
@@ -89,7 +92,8 @@ def make_env(
 
     The env is TorchRL's ``GymEnv`` with ``is_success`` read from ``info`` (float32), ``DoubleToFloat``
     when the gym env emits float64, and a ``StepCounter``. Works in spawned worker processes (it imports
-    what registers the ids). ``env.reward_fn`` is the batched HER reward.
+    what registers the ids). ``env.reward_fn`` is the batched HER reward
+    (``None`` for ``reward_type="stepped"``, which HER cannot recompute from goals).
 
     Args:
         env_id: A registered id, e.g. ``"tbc/FetchPush-v0"``.
@@ -134,5 +138,7 @@ def make_env(
         env.append_transform(DoubleToFloat())
     steps = max_episode_steps or spec.max_episode_steps
     env.append_transform(StepCounter(max_steps=steps))
-    env.reward_fn = GoalReward(kwargs.get("distance_threshold", 0.05), kwargs.get("reward_type", "sparse"))
+    reward_type = kwargs.get("reward_type", "sparse")
+    # the stepped reward reads the simulator state, so HER cannot recompute it from goals: no reward_fn
+    env.reward_fn = None if reward_type == "stepped" else GoalReward(kwargs.get("distance_threshold", 0.05), reward_type)
     return env

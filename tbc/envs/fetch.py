@@ -160,6 +160,10 @@ class FetchRobot(Robot):
     def grip_pos(self, data: mujoco.MjData) -> np.ndarray:
         return data.site_xpos[self._grip_site]
 
+    def finger_opening(self, data: mujoco.MjData) -> float:
+        """Sum of the two finger slides (each finger's distance from the centre), as the 2019 code used."""
+        return float(data.qpos[self._finger_qpos].sum())
+
     def observe(self, model: mujoco.MjModel, data: mujoco.MjData, obj: ObjectState) -> np.ndarray:
         dt = self._dt
         grip = data.site_xpos[self._grip_site]

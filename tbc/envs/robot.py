@@ -110,6 +110,13 @@ class Robot(ABC):
     def robot_geom_mask(self, model: mujoco.MjModel) -> np.ndarray:
         """Boolean mask over ``model.ngeom``: True for geoms that belong to the robot."""
 
+    def finger_opening(self, data: mujoco.MjData) -> float:
+        """Distance between the fingers [m], for rewards that test a grasp (``reward_type="stepped"``).
+
+        Robots without a parallel gripper raise ``NotImplementedError``.
+        """
+        raise NotImplementedError(f"{self.name} reports no finger opening")
+
     # Helpers shared by implementations -------------------------------------------------------
     def to_world(self, p_table: np.ndarray) -> np.ndarray:
         """Table frame -> world (a pure translation in every tbc scene)."""

@@ -1,4 +1,4 @@
-"""tbc.modules: networks and normalisers for DDPG + HER (+ behaviour cloning).
+"""tbc.modules: networks and normalisers for DDPG + HER (+ behaviour cloning) and the PPO baseline.
 
 Example:
     >>> from tbc.modules import RunningNormalizer, make_ddpg_actor_critic
@@ -17,6 +17,12 @@ from tbc.modules.actor_critic import (
     make_ddpg_actor_critic,
 )
 from tbc.modules.normalizer import RunningNormalizer
+from tbc.modules.ppo_actor_critic import (
+    GoalConditionedGaussianNet,
+    GoalConditionedValueNet,
+    PPOActorCritic,
+    make_ppo_actor_critic,
+)
 
 __all__ = [
     "RunningNormalizer",
@@ -25,4 +31,8 @@ __all__ = [
     "GaussianEpsilonRandomModule",
     "DDPGActorCritic",
     "make_ddpg_actor_critic",
+    "GoalConditionedGaussianNet",
+    "GoalConditionedValueNet",
+    "PPOActorCritic",
+    "make_ppo_actor_critic",
 ]

@@ -16,9 +16,7 @@ update phase with TorchRL's weight-sync schemes.
 from __future__ import annotations
 
 import json
-import os
 import random
-import tempfile
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -31,6 +29,10 @@ from tqdm import tqdm
 
 from tbc._version import __version__
 from tbc.models.safe_io import atomic_save
+from tbc.training._run_io import atomic_write_text as _atomic_write_text
+from tbc.training._run_io import plot_curve as _plot_curve
+from tbc.training._run_io import rng_state as _rng_state
+from tbc.training._run_io import set_rng_state as _set_rng_state
 from tbc.training.config import DDPGConfig
 from tbc.training.evaluate import evaluate_policy
 
@@ -70,17 +72,6 @@ _CHECKPOINT_KEYS = ("config", "loss", "optim_actor", "optim_critic", "buffer", "
                     "timings", "next_eval", "rng")
 
 
-def _atomic_write_text(text: str, path: Path) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def _check_checkpoint(state: Any, path: Path) -> None:
     from tbc._version import __version__
 
@@ -93,21 +84,6 @@ def _check_checkpoint(state: Any, path: Path) -> None:
     missing = [k for k in _CHECKPOINT_KEYS if k not in state]
     if missing:
         raise ValueError(f"{path}: incomplete checkpoint: missing {missing}")
-
-
-def _rng_state() -> dict[str, Any]:
-    state = {"torch": torch.get_rng_state(), "numpy": np.random.get_state(), "python": random.getstate()}
-    if torch.cuda.is_available() and torch.cuda.is_initialized():  # a learner on CUDA draws from its RNG too
-        state["cuda"] = torch.cuda.get_rng_state_all()
-    return state
-
-
-def _set_rng_state(state: dict[str, Any]) -> None:
-    torch.set_rng_state(state["torch"].cpu())
-    np.random.set_state(state["numpy"])
-    random.setstate(state["python"])
-    if "cuda" in state and torch.cuda.is_available():
-        torch.cuda.set_rng_state_all([s.cpu() for s in state["cuda"]])
 
 
 def _same_config(saved: dict[str, Any], cfg: DDPGConfig, *, extend: bool = False) -> bool:
@@ -374,23 +350,3 @@ def _bc_update(loss, actor, optim_actor, optim_critic, sample):
     (loss_value + loss_bc).backward()
     optim_actor.step()
     optim_critic.step()
-
-
-def _plot_curve(curve: list[list[float]], path: Path, *, title: str) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(5, 3.2))
-    if curve:
-        x, y = zip(*curve, strict=True)
-        ax.plot(x, y, marker=".")
-    ax.set_xlabel("env steps")
-    ax.set_ylabel("success")
-    ax.set_ylim(-0.02, 1.02)
-    ax.set_title(title)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
