@@ -84,15 +84,18 @@ def merge(teacher: str, student: str, tasks: list[str]) -> dict:
         metrics.update(old.get("metrics", {}))
         demo_info.update(old.get("demos", {}))
         seeds.update(old.get("seeds", []))
-        unfinished = [u for u in old.get("unfinished", []) if not any(f"{student}{t}-" in u for t in tasks)]
+        unfinished = list(old.get("unfinished", []))
     for task in tasks:
         root = _task_root(teacher, student, task)
         env_id = f"tbc/{student}{task}-v0"
         for f in sorted(root.glob("demos*.json")):  # demos.json, and the named sets of --demo-set
             demo_info[env_id if f.stem == "demos" else f"{env_id}:{f.stem}"] = json.loads(f.read_text())
-        per_kind: dict[str, list] = {p.name: [] for p in sorted(root.glob("*")) if p.is_dir()}
+        kind_dirs = {p.name: p for p in sorted(root.glob("*")) if p.is_dir()}
+        if "scratch" not in kind_dirs:  # scratch does not depend on the teacher: take the student's own runs
+            kind_dirs.update({p.name: p for p in sorted(RUNS.glob(f"*_to_{student.lower()}/{task}/scratch"))[:1]})
+        per_kind: dict[str, list] = {kind: [] for kind in kind_dirs}
         for kind in per_kind:
-            for run in sorted((root / kind).glob("seed*")):
+            for run in sorted(kind_dirs[kind].glob("seed*")):
                 f = run / "curve.json"
                 if not f.exists():
                     continue
@@ -103,6 +106,8 @@ def merge(teacher: str, student: str, tasks: list[str]) -> dict:
                 curves[label] = data["curve"]
                 dist[label] = _distance_curve(run)
                 per_kind[kind].append((seed, data))
+                if label in unfinished:
+                    unfinished.remove(label)
                 if not data.get("finished"):
                     unfinished.append(label)
                 if data["frames"]:
