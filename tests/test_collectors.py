@@ -36,7 +36,7 @@ def test_factory_validation():
         make_collector(env_fn, ac.actor, frames_per_batch=10, ray_address="auto")
     with pytest.raises(TypeError, match="env_id must be a str"):
         EnvFactory(3)
-    assert BACKENDS == ("single", "multisync", "ray")
+    assert BACKENDS == ("single", "multisync", "multiasync", "ray")
 
 
 def test_env_factory_pickles_and_limits_threads():
@@ -102,6 +102,30 @@ def test_multisync_two_workers_whole_episodes_and_weight_sync():
                 p.zero_()
         assert sync_policy_weights(collector, ac.exploration_policy)
         assert torch.equal(next(it)["action"], torch.zeros(2, 10, 4))  # both workers act with the new weights
+    finally:
+        collector.shutdown()
+
+
+def test_multiasync_one_worker_collects_ahead_and_takes_new_weights():
+    from torchrl.envs.utils import ExplorationType
+
+    ac = _policy()
+    collector = make_collector(EnvFactory("tbc/FetchPush-v0", max_episode_steps=10), ac.exploration_policy,
+                               frames_per_batch=20, backend="multiasync", num_workers=1, reset_at_each_iter=True,
+                               exploration_type=ExplorationType.DETERMINISTIC, auto_register_policy_transforms=False)
+    try:
+        collector.set_seed(0)
+        it = iter(collector)
+        batch = next(it)
+        assert batch.shape == (20,)  # one worker's whole batch, two whole episodes
+        assert batch["next", "done"].squeeze(-1)[[9, 19]].all() and batch["next", "step_count"][0].item() == 1
+        assert not batch["action"].eq(0).all()
+        with torch.no_grad():
+            for p in ac.actor.parameters():
+                p.zero_()
+        assert sync_policy_weights(collector, ac.exploration_policy)
+        next(it)  # may have been collected (in part) before the sync: one batch of policy lag
+        assert torch.equal(next(it)["action"], torch.zeros(20, 4))
     finally:
         collector.shutdown()
 

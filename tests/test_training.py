@@ -48,6 +48,14 @@ def _weights(path):
     return state["loss"], state["curve"]
 
 
+def test_multiasync_collector_trains(tmp_path):
+    cfg = {**TINY, "collector": "multiasync", "checkpoint_every": 0}
+    res = train_ddpg(cfg, tmp_path, progress=False)
+    assert res.frames == 500 and [x for x, _ in res.curve] == [0, 200, 400]
+    assert res.extra["collector"] == "multiasync"
+    assert res.timings["update"] > 0
+
+
 def test_resume_after_sigkill_is_exact(tmp_path):
     train_ddpg(TINY, tmp_path / "ref", progress=False)
     killed = tmp_path / "killed"

@@ -6,6 +6,11 @@ own classes (nothing here schedules workers itself):
 * ``"single"``: :class:`torchrl.collectors.Collector` in this process (the default).
 * ``"multisync"``: ``Collector(backend="process", sync=True)``, i.e. a
   :class:`~torchrl.collectors.MultiSyncCollector` with ``num_workers`` local worker processes.
+* ``"multiasync"``: ``Collector(backend="process", sync=False)``, i.e. a
+  :class:`~torchrl.collectors.MultiAsyncCollector`: each batch comes from one worker, which starts on its
+  next batch at once, so collection runs *while the learner updates* (on a second core). The batch
+  being collected during an update phase uses the weights of the previous sync (one cycle of policy
+  lag), and which weights a worker holds depends on timing: runs are not bit-reproducible.
 * ``"ray"``: ``Collector(backend="ray", sync=True)``, i.e. a
   :class:`~torchrl.collectors.distributed.RayCollector` with ``num_workers`` Ray actors, on a local
   Ray instance or on a cluster (``ray_address``). Policy weights reach the actors through TorchRL's
@@ -34,7 +39,7 @@ from typing import Any
 __all__ = ["BACKENDS", "EnvFactory", "collection_policy", "make_collector", "resolve_device",
            "sync_policy_weights"]
 
-BACKENDS = ("single", "multisync", "ray")
+BACKENDS = ("single", "multisync", "multiasync", "ray")
 _ENDLESS = sys.maxsize  # RayCollector stops at once on total_frames=-1: "endless" is a huge budget
 
 
@@ -220,9 +225,10 @@ def make_collector(
         create_env_fn: Env constructor, or one per worker; picklable for ``"multisync"`` and ``"ray"``
             (e.g. an :class:`EnvFactory`).
         policy: A TensorDict module on CPU (see :func:`collection_policy`); ``None`` for random actions.
-        frames_per_batch: Steps per batch, over all workers (a multiple of ``num_workers``).
+        frames_per_batch: Steps per batch, over all workers (a multiple of ``num_workers``); with
+            ``"multiasync"`` every batch holds this many steps of a single worker.
         total_frames: Steps before the collector stops; ``-1`` for endless.
-        backend: ``"single"``, ``"multisync"`` or ``"ray"``.
+        backend: ``"single"``, ``"multisync"``, ``"multiasync"`` or ``"ray"``.
         num_workers: Worker processes / Ray actors (1 for ``"single"``).
         ray_address: Ray cluster to join (``"auto"``, ``"ray://head:10001"``...); ``None`` starts a
             local Ray instance unless this process already called ``ray.init``. ``"ray"`` only.
@@ -254,7 +260,7 @@ def make_collector(
         >>> make_collector(lambda: None, policy, frames_per_batch=20, backend="dask")
         Traceback (most recent call last):
         ...
-        ValueError: backend must be one of ('single', 'multisync', 'ray'), got 'dask'
+        ValueError: backend must be one of ('single', 'multisync', 'multiasync', 'ray'), got 'dask'
     """
     from torchrl.collectors import Collector
 
@@ -268,13 +274,14 @@ def make_collector(
     if backend == "single":
         return Collector(create_env_fn, policy, frames_per_batch=frames_per_batch, total_frames=total_frames,
                          **collector_kwargs)
-    if backend == "multisync":
+    if backend in ("multisync", "multiasync"):
         from torchrl.weight_update import SharedMemWeightSyncScheme
 
         # atomic: workers act with the weights of the last sync_policy_weights(), never a half-updated mix
         if policy is not None:
             collector_kwargs.setdefault("weight_sync_schemes", {"policy": SharedMemWeightSyncScheme(atomic=True)})
-        return Collector(create_env_fn, policy, backend="process", num_collectors=num_workers, sync=True,
+        sync = backend == "multisync"
+        return Collector(create_env_fn, policy, backend="process", num_collectors=num_workers, sync=sync,
                          frames_per_batch=frames_per_batch, total_frames=total_frames, **collector_kwargs)
     try:
         import ray  # noqa: F401

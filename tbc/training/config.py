@@ -56,7 +56,9 @@ class DDPGConfig:
         device: Learner device (networks, optimisers, replay storage, losses): ``"auto"`` (CUDA when
             available, else CPU), ``"cpu"``, ``"cuda"`` or ``"cuda:N"``. Collection always runs on CPU.
         collector: Collection backend of :func:`tbc.collectors.make_collector`: ``"single"`` (one env in
-            this process), ``"multisync"`` (local worker processes) or ``"ray"`` (Ray actors).
+            this process), ``"multisync"`` (local worker processes), ``"multiasync"`` (local worker processes
+            that collect the next cycle while the learner updates: about twice the speed on two cores, one
+            cycle of policy lag, not bit-reproducible) or ``"ray"`` (Ray actors).
         num_workers: Collector workers (1 for ``"single"``); ``episodes_per_cycle`` must be a multiple,
             so that every worker collects whole episodes.
         ray_address: Ray cluster to join with ``collector="ray"`` (``"auto"`` on a cluster node,

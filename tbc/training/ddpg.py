@@ -124,8 +124,10 @@ def _build(cfg: DDPGConfig, env, device: torch.device | None = None):
     loss = DDPGBCLoss(ac.actor, ac.critic, gamma=cfg.gamma, action_l2_coef=cfg.action_l2,
                       bc_coef=schedule, q_filter=cfg.q_filter)
     updater = SoftUpdate(loss, eps=cfg.polyak)
-    optim_actor = torch.optim.Adam(loss.actor_network_params.values(True, True), lr=cfg.actor_lr)
-    optim_critic = torch.optim.Adam(loss.value_network_params.values(True, True), lr=cfg.critic_lr)
+    # fused Adam: one kernel per parameter group instead of a python loop over tensors (half the optimiser
+    # time on CPU, measured in benchmarks/update_cost.py)
+    optim_actor = torch.optim.Adam(loss.actor_network_params.values(True, True), lr=cfg.actor_lr, fused=True)
+    optim_critic = torch.optim.Adam(loss.value_network_params.values(True, True), lr=cfg.critic_lr, fused=True)
     return ac, buffer, loss, updater, optim_actor, optim_critic
 
 
@@ -266,6 +268,9 @@ def train_ddpg(
     eval_env = gym.make(cfg.env_id, **cfg.make_kwargs)
     bar = tqdm(total=cfg.total_frames, initial=frames, desc=f"DDPG {cfg.env_id}", disable=not progress, unit="step")
     sync_policy_weights(collector, ac.exploration_policy, collect_policy)  # restored / pretrained weights
+    asynchronous = cfg.collector == "multiasync"
+    if asynchronous:  # seeded once; the workers' env RNGs then run on
+        collector.set_seed(cfg.seed * 1_000_003 + cycle)
     it = iter(collector)
     next_ckpt = (frames // cfg.checkpoint_every + 1) * cfg.checkpoint_every if cfg.checkpoint_every else None
     try:
@@ -284,7 +289,8 @@ def train_ddpg(
             if frames >= cfg.total_frames:
                 break
             t0 = time.perf_counter()
-            collector.set_seed(cfg.seed * 1_000_003 + cycle)
+            if not asynchronous:  # an async worker is already collecting: re-seeding would wait for it
+                collector.set_seed(cfg.seed * 1_000_003 + cycle)
             batch = next(it)
             writer.extend(batch.select(*TRANSITION_KEYS))
             guided = 0
