@@ -2,8 +2,8 @@
 
 Part ``update``: one DDPG + HER update of the default networks (3 x 256, batch 256) on FetchPush-shaped
 data, timed as the trainer runs it (HER sample + :class:`~tbc.objectives.DDPGBCLoss` + both optimiser
-steps), with the single-tensor Adam of earlier tbc versions and with ``fused=True`` (now the default),
-alternating rounds, median over rounds.
+steps), with the single-tensor Adam the trainer uses and with ``fused=True``, alternating rounds, median
+over rounds.
 
 Part ``train``: :func:`tbc.training.train_ddpg` on ``tbc/FetchPush-v0`` for ``--frames`` steps, same seed,
 with ``collector="single"`` (collection and updates take turns on one core) and ``collector="multiasync"``
@@ -49,9 +49,9 @@ def _update_part(rounds: int, updates: int) -> dict[str, float]:
     for _ in range(20):
         writer.extend(env.rollout(50, ac.exploration_policy).unsqueeze(0).select(*TRANSITION_KEYS))
     optims = {
-        "fused": (optim_actor, optim_critic),
-        "single_tensor": (torch.optim.Adam(loss.actor_network_params.values(True, True), lr=cfg.actor_lr, foreach=False),
-                          torch.optim.Adam(loss.value_network_params.values(True, True), lr=cfg.critic_lr, foreach=False)),
+        "single_tensor": (optim_actor, optim_critic),
+        "fused": (torch.optim.Adam(loss.actor_network_params.values(True, True), lr=cfg.actor_lr, fused=True),
+                  torch.optim.Adam(loss.value_network_params.values(True, True), lr=cfg.critic_lr, fused=True)),
     }
     times: dict[str, list[float]] = {k: [] for k in optims}
     sample_times = []

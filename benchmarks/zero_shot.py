@@ -34,6 +34,10 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=300)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--gain", type=float, default=None, help="tracking gain (default: the tracker's)")
+    parser.add_argument("--anchor", action="store_true",
+                        help="object-anchored translation (decoded grasp point relative to the teacher's object)")
+    parser.add_argument("--eval-seed", type=int, default=9_000_000,
+                        help="first translated episode seed (9 000 000+: held out; 8 000 000+: tuning)")
     parser.add_argument("--teacher-start", type=float, nargs=2, default=None, metavar=("LOW", "HIGH"),
                         help="Fetch teacher start heights sampled per twin episode (robot_kwargs start_height)")
     parser.add_argument("--via-prob", type=float, default=0.0,
@@ -76,8 +80,9 @@ def main() -> None:
         model, history = res.model, res.history
     metrics = {f"{pair}/twin_rejection_rate": round(twins.meta["rejection_rate"], 4)}
     for task in args.tasks:
-        tr = build_translator(f"tbc/{args.teacher}{task}-v0", f"tbc/{args.student}{task}-v0", model, gain=args.gain)
-        zs = tr.zero_shot(range(9_000_000, 9_000_000 + args.episodes))
+        tr = build_translator(f"tbc/{args.teacher}{task}-v0", f"tbc/{args.student}{task}-v0", model, gain=args.gain,
+                              anchor=args.anchor)
+        zs = tr.zero_shot(range(args.eval_seed, args.eval_seed + args.episodes))
         metrics[f"{pair}/{task.lower()}/success_last"] = zs["success"]
         metrics[f"{pair}/{task.lower()}/success_any"] = zs["success_any"]
         metrics[f"{pair}/{task.lower()}/min_grip_object_distance"] = round(zs["min_grip_object_distance"], 4)

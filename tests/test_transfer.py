@@ -50,3 +50,29 @@ def test_trackers_move_towards_targets():
         FetchTracker(gain=0)
     with pytest.raises(ValueError, match="no tracking controller"):
         tracker_parts("Robby")
+
+
+def test_object_anchored_translation_aims_at_the_teachers_object():
+    """With anchor=True the grasp-point target is the teacher's real object minus the decoded offset."""
+    from tbc.controllers.tracking import object_anchor_parts
+
+    ae = PairedAutoencoder(28, 36)  # observation + desired goal of each robot
+    ae.fit_scalers(torch.randn(64, 28), torch.randn(64, 36))
+    tr = build_translator("tbc/FetchPush-v0", "tbc/YumiConstrainedPush-v0", ae, anchor=True)
+    assert tr.anchor == ("target_object_rel", object_anchor_parts("YumiConstrained")[1])
+    t_obs, _ = tr.teacher_env.reset(seed=4)
+    td_t = TensorDict({k: torch.as_tensor(v).unsqueeze(0) for k, v in t_obs.items()}, [1])
+    tr.cross_decode(td_t)
+    td_s = td_t.select(*tr.cross_decode.parts).clone()
+    before = td_s.clone()
+    tr._anchor_on_teacher_object(td_s, t_obs)
+    t_robot, s_robot = tr.teacher_env.unwrapped.robot, tr.student_env.unwrapped.robot
+    obj = torch.as_tensor(s_robot.to_world(t_robot.to_table(t_obs["achieved_goal"])), dtype=torch.float32)
+    torch.testing.assert_close(td_s["target_grasp_centre"][0], obj - before["target_object_rel"][0])
+    shift = td_s["target_grasp_centre"] - before["target_grasp_centre"]
+    for key in ("target_left", "target_right"):  # the fingers move with the grasp centre: same gap
+        torch.testing.assert_close(td_s[key] - before[key], shift)
+    assert tr.run(seed=1).steps == 50
+    with pytest.raises(ValueError, match="anchor needs the CrossDecode parts"):
+        type(tr)(tr.teacher_env, tr.teacher, tr.student_env, tr.cross_decode, tr.tracker,
+                 anchor=("nope", ("target_grasp_centre",)))

@@ -6,13 +6,34 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
-__all__ = ["FetchTracker", "YumiConstrainedTracker", "tracker_parts"]
+__all__ = ["FetchTracker", "YumiConstrainedTracker", "object_anchor_parts", "tracker_parts"]
 
 # Slices of each student's observation that its tracker follows (observation layouts of tbc.envs).
 _PARTS = {
     "Fetch": {"target_grip": (0, 3), "target_fingers": (9, 11)},
     "YumiConstrained": {"target_grasp_centre": (0, 3), "target_left": (6, 9), "target_right": (9, 12)},
 }
+
+
+# Per student: the slice of "object position - grasp point" in its observation, and the tracker parts that
+# are positions (moved together when a translation is anchored on the teacher's object, see
+# tbc.pipeline.Translator).
+_OBJECT_REL = {"Fetch": (6, 9), "YumiConstrained": (24, 27)}
+_POSITION_PARTS = {"Fetch": ("target_grip",),
+                   "YumiConstrained": ("target_grasp_centre", "target_left", "target_right")}
+
+
+def object_anchor_parts(robot: str) -> tuple[tuple[int, int], tuple[str, ...]]:
+    """``(slice of object - grasp point, position parts)`` of a student, for object-anchored translation.
+
+    Example:
+        >>> from tbc.controllers.tracking import object_anchor_parts
+        >>> object_anchor_parts("YumiConstrained")
+        ((24, 27), ('target_grasp_centre', 'target_left', 'target_right'))
+    """
+    if robot not in _OBJECT_REL:
+        raise ValueError(f"no tracking controller for robot {robot!r}; available: {sorted(_OBJECT_REL)}")
+    return _OBJECT_REL[robot], _POSITION_PARTS[robot]
 
 
 def tracker_parts(robot: str) -> dict[str, tuple[int, int]]:

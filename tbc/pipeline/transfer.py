@@ -45,14 +45,27 @@ class Translator:
         student_env: Student gymnasium env.
         cross_decode: A :class:`~tbc.transforms.CrossDecode` (teacher -> student) with the tracker's parts.
         tracker: A tracking controller (:mod:`tbc.controllers.tracking`).
+        anchor: ``None`` (the thesis: track the decoded positions as they are) or ``(rel_key, position_keys)``
+            for **object-anchored** translation: the decoded grasp point is replaced by the teacher's real
+            object position (table frame, so the same in both scenes) minus the decoded ``object - grasp``
+            vector (``rel_key``, a part of ``cross_decode``), and every position part in ``position_keys``
+            moves with it. The shared space then only has to carry where the gripper is *relative to the
+            object*; where the object is comes from the teacher's simulator, exactly.
 
     Example:
         See :func:`build_translator`.
     """
 
-    def __init__(self, teacher_env: Any, teacher: Any, student_env: Any, cross_decode: Any, tracker: Any) -> None:
+    def __init__(self, teacher_env: Any, teacher: Any, student_env: Any, cross_decode: Any, tracker: Any,
+                 anchor: tuple[str, tuple[str, ...]] | None = None) -> None:
         self.teacher_env, self.teacher = teacher_env, teacher
         self.student_env, self.cross_decode, self.tracker = student_env, cross_decode, tracker
+        if anchor is not None:
+            rel_key, position_keys = anchor
+            missing = [k for k in (rel_key, *position_keys) if k not in cross_decode.parts]
+            if missing:
+                raise ValueError(f"anchor needs the CrossDecode parts {missing}; it has {sorted(cross_decode.parts)}")
+        self.anchor = anchor
 
     @torch.no_grad()
     def run(self, seed: int, spec: Any = None) -> TranslatedEpisode:
@@ -77,6 +90,8 @@ class Translator:
             td_s = TensorDict({k: torch.as_tensor(v).unsqueeze(0) for k, v in s_obs.items()}, [1])
             for key in self.cross_decode.parts:
                 td_s.set(key, td_t.get(key))
+            if self.anchor is not None:
+                self._anchor_on_teacher_object(td_s, t_obs)
             action = self.tracker(td_s)["action"][0].numpy().astype(np.float32)
             next_obs, reward, s_term, s_trunc, info = s_env.step(action)
             closest = min(closest, float(np.linalg.norm(robot.grip_pos(s_env.unwrapped.data) - next_obs["achieved_goal"])))
@@ -85,6 +100,15 @@ class Translator:
             rows.append((s_obs, action, reward, next_obs, bool(s_term), bool(s_done)))
             s_obs, first = next_obs, False
         return TranslatedEpisode(bool(info["is_success"]), len(rows), _to_transitions(rows), closest, any_success)
+
+    def _anchor_on_teacher_object(self, td_s: TensorDict, t_obs: dict[str, np.ndarray]) -> None:
+        rel_key, position_keys = self.anchor
+        t_robot, s_robot = self.teacher_env.unwrapped.robot, self.student_env.unwrapped.robot
+        obj = torch.as_tensor(s_robot.to_world(t_robot.to_table(t_obs["achieved_goal"])), dtype=torch.float32)
+        grasp = obj - td_s.get(rel_key)[0]
+        shift = grasp - td_s.get(position_keys[0])[0]
+        for key in position_keys:
+            td_s.set(key, td_s.get(key) + shift)
 
     def zero_shot(self, seeds: range | list[int]) -> dict[str, float]:
         """Success rates (last step, any step) and mean closest approach of translated episodes over ``seeds``."""
@@ -114,10 +138,12 @@ def _to_transitions(rows: list) -> TensorDict:
     }, [n])
 
 
-def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: float | None = None) -> Translator:
+def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: float | None = None,
+                     anchor: bool = False) -> Translator:
     """A :class:`Translator` for two env ids and a trained paired autoencoder (teacher = robot a).
 
-    ``gain`` overrides the tracking controller's default gain.
+    ``gain`` overrides the tracking controller's default gain; ``anchor=True`` makes the translation
+    object-anchored (see :class:`Translator`).
 
     Example:
         >>> import torch
@@ -133,7 +159,12 @@ def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: floa
     import gymnasium as gym
 
     import tbc.envs  # noqa: F401
-    from tbc.controllers.tracking import FetchTracker, YumiConstrainedTracker, tracker_parts
+    from tbc.controllers.tracking import (
+        FetchTracker,
+        YumiConstrainedTracker,
+        object_anchor_parts,
+        tracker_parts,
+    )
     from tbc.teachers import make_teacher
     from tbc.transforms import CrossDecode
 
@@ -142,6 +173,11 @@ def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: floa
     trackers = {"Fetch": FetchTracker, "YumiConstrained": YumiConstrainedTracker}
     if robot not in trackers:
         raise ValueError(f"no tracking controller for student robot {robot!r}; available: {sorted(trackers)}")
-    decode = CrossDecode(model, parts=tracker_parts(robot))
+    parts, anchor_spec = tracker_parts(robot), None
+    if anchor:
+        rel, position_keys = object_anchor_parts(robot)
+        parts["target_object_rel"] = rel
+        anchor_spec = ("target_object_rel", position_keys)
+    decode = CrossDecode(model, parts=parts)
     tracker = trackers[robot]() if gain is None else trackers[robot](gain=gain)
-    return Translator(teacher_env, make_teacher(teacher_env), student_env, decode, tracker)
+    return Translator(teacher_env, make_teacher(teacher_env), student_env, decode, tracker, anchor=anchor_spec)
