@@ -37,30 +37,42 @@ def main() -> None:
     parser.add_argument("--eval-every", type=int, default=50_000)
     parser.add_argument("--eval-episodes", type=int, default=100)
     parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="other PPOConfig fields (JSON values)")
+    parser.add_argument("--report-only", action="store_true",
+                        help="write the result file from the run folders as they are (unfinished runs marked)")
     args = parser.parse_args()
     tbc.limit_threads(1)
     from tbc.training.ppo import PPOConfig, train_ppo
 
     overrides = parse_overrides(args.set)
-    curves, metrics = {}, {}
+    curves, metrics, unfinished = {}, {}, []
     for seed in args.seeds:
         cfg = PPOConfig.from_dict({"env_id": args.env, "seed": seed, "total_frames": args.frames,
                                    "eval_every": args.eval_every, "eval_episodes": args.eval_episodes,
                                    "checkpoint_every": 100_000, **overrides})
         out = _HERE.parent / "runs" / "ppo" / args.env.replace("/", "_") / f"seed{seed}"
-        result = train_ppo(cfg, out)
         label = f"ppo/{args.env}/seed{seed}"
-        curves[label] = result.curve
-        t = result.timings
+        if args.report_only:
+            if not (out / "curve.json").exists():
+                continue
+            data = json.loads((out / "curve.json").read_text())
+            curve, t, frames = data["curve"], data["timings"], data["frames"]
+            if not data.get("finished"):
+                unfinished.append(label)
+        else:
+            result = train_ppo(cfg, out)
+            curve, t, frames = result.curve, result.timings, result.frames
+        curves[label] = curve
         total = sum(t.values())
-        metrics[f"{label}/final_success"] = result.curve[-1][1]
-        metrics[f"{label}/best_success"] = max(y for _, y in result.curve)
-        metrics[f"{label}/minutes_per_100k"] = round(total / result.frames * 1e5 / 60, 2)
-        metrics[f"{label}/share_collect"] = round(t["collect"] / total, 3)
-        metrics[f"{label}/share_update"] = round(t["update"] / total, 3)
-        metrics[f"{label}/final_train_return"] = result.extra["returns"][-1][1]
+        metrics[f"{label}/final_success"] = curve[-1][1]
+        metrics[f"{label}/best_success"] = max(y for _, y in curve)
+        metrics[f"{label}/frames"] = frames
+        if frames:
+            metrics[f"{label}/minutes_per_100k"] = round(total / frames * 1e5 / 60, 2)
+            metrics[f"{label}/share_collect"] = round(t["collect"] / total, 3)
+            metrics[f"{label}/share_update"] = round(t["update"] / total, 3)
     path = write_result("ppo", seeds=args.seeds, metrics=metrics, curves=curves,
-                        extra={"config": {k: v for k, v in cfg.to_dict().items() if k != "seed"}})
+                        extra={"config": {k: v for k, v in cfg.to_dict().items() if k != "seed"},
+                               "unfinished": unfinished})
     _plot(curves, RESULTS / "ppo.png")
     print(json.dumps(metrics, indent=2))
     print(f"wrote {path}")
