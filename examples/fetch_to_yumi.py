@@ -42,6 +42,9 @@ def main(argv: list[str] | None = None) -> dict:
                         help="share of twin episodes with a via point beside the object (default: 0.5 for a Push "
                              "target task, where it nearly tripled zero-shot success, else 0; the Shadow Hand's "
                              "teachers have no via points)")
+    parser.add_argument("--anchor", action="store_true",
+                        help="object-anchored translation: the student aims at the teacher's real object plus the "
+                             "decoded gripper-object offset (tbc.pipeline.Translator)")
     args = parser.parse_args(argv)
     if args.via_prob is None:
         args.via_prob = 0.5 if args.task.startswith("Push") and "Hand" not in (args.teacher, args.student) else 0.0
@@ -84,12 +87,15 @@ def main(argv: list[str] | None = None) -> dict:
         model = fit_shared_space(twins, cfg, out_path=model_path).model
 
     print("[3/6] zero-shot transfer")
-    translator = build_translator(ids["target_teacher"], ids["target_student"], model)
+    translator = build_translator(ids["target_teacher"], ids["target_student"], model, anchor=args.anchor)
     zs_path = out / "zero_shot.json"
     if zs_path.exists():
         zero_shot = json.loads(zs_path.read_text())
+        if zero_shot.get("anchor", False) != args.anchor:  # the demos of this folder came from the other one
+            parser.error(f"{out} was made with anchor={zero_shot.get('anchor', False)}; use another --out")
     else:
         zero_shot = translator.zero_shot(range(2_000_000, 2_000_000 + p["zero_shot_episodes"]))
+        zero_shot["anchor"] = args.anchor
         zs_path.write_text(json.dumps(zero_shot, indent=2))
     print(f"      zero-shot success {zero_shot['success']:.2f}")
 

@@ -65,6 +65,10 @@ def test_fetch_to_yumi_smoke_and_resume(tmp_path):
     assert (tmp_path / "p" / "comparison.png").exists()
     again = mod.main(["--preset", "smoke", "--out", str(tmp_path / "p")])  # every stage resumes from disk
     assert again["tbc_curve"] == summary["tbc_curve"] and again["zero_shot"] == summary["zero_shot"]
+    import pytest
+
+    with pytest.raises(SystemExit):  # the folder's demos were translated without the object anchor
+        mod.main(["--preset", "smoke", "--anchor", "--out", str(tmp_path / "p")])
 
 
 def test_shared_space_and_zero_shot_quick(tmp_path):
