@@ -107,6 +107,15 @@ class PPOActorCritic:
         value: :class:`~torchrl.modules.ValueOperator` writing ``state_value``.
         obs_normalizer: The shared observation normaliser.
         goal_normalizer: The shared goal normaliser.
+
+    Example:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from tbc.modules import make_ppo_actor_critic
+        >>> ac = make_ppo_actor_critic(5, 3, 2, hidden=(8,))
+        >>> ac.update_normalizers(TensorDict({"observation": torch.ones(4, 5), "desired_goal": torch.zeros(4, 3)}, [4]))
+        >>> int(ac.obs_normalizer.count), ac.actor.module[0].module.obs_normalizer is ac.obs_normalizer
+        (4, True)
     """
 
     actor: ProbabilisticActor
