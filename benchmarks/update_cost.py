@@ -27,9 +27,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from _common import write_result
-
 _HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(_HERE))  # spawned collector workers re-import this script with the parent's sys.path
+from _common import write_result  # noqa: E402
+
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
 import tbc  # noqa: E402
 
