@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 import torch
 
-__all__ = ["atomic_write_text", "plot_curve", "rng_state", "set_rng_state"]
+__all__ = ["atomic_write_text", "plot_curve", "rng_state", "same_config", "set_rng_state"]
 
 
 def atomic_write_text(text: str, path: Path) -> None:
@@ -62,3 +62,19 @@ def plot_curve(curve: list[list[float]], path: Path, *, title: str) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def same_config(config_cls: type, saved: dict[str, Any], cfg: Any, *, extend: bool = False) -> bool:
+    """Whether a saved config dict equals ``cfg`` (fields added since it was saved take their defaults).
+
+    With ``extend``, a saved config that differs only by a smaller ``total_frames`` also matches.
+    ``config_cls`` is the dataclass (``DDPGConfig``, ``PPOConfig``) with ``from_dict`` and ``to_dict``.
+    """
+    try:
+        old = config_cls.from_dict(saved).to_dict()
+    except (TypeError, ValueError):
+        return False
+    new = cfg.to_dict()
+    if extend and old["total_frames"] <= new["total_frames"]:
+        old["total_frames"] = new["total_frames"]
+    return old == new

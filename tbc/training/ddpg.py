@@ -32,6 +32,7 @@ from tbc.models.safe_io import atomic_save
 from tbc.training._run_io import atomic_write_text as _atomic_write_text
 from tbc.training._run_io import plot_curve as _plot_curve
 from tbc.training._run_io import rng_state as _rng_state
+from tbc.training._run_io import same_config
 from tbc.training._run_io import set_rng_state as _set_rng_state
 from tbc.training.config import DDPGConfig
 from tbc.training.evaluate import evaluate_policy
@@ -87,18 +88,8 @@ def _check_checkpoint(state: Any, path: Path) -> None:
 
 
 def _same_config(saved: dict[str, Any], cfg: DDPGConfig, *, extend: bool = False) -> bool:
-    """Whether a saved config dict is ``cfg`` (fields added since it was saved take their defaults).
-
-    With ``extend``, a saved config that differs only by a smaller ``total_frames`` also matches.
-    """
-    try:
-        old = DDPGConfig.from_dict(saved).to_dict()
-    except (TypeError, ValueError):
-        return False
-    new = cfg.to_dict()
-    if extend and old["total_frames"] <= new["total_frames"]:
-        old["total_frames"] = new["total_frames"]
-    return old == new
+    """Whether a saved config dict is ``cfg`` (see :func:`tbc.training._run_io.same_config`)."""
+    return same_config(DDPGConfig, saved, cfg, extend=extend)
 
 
 def _build(cfg: DDPGConfig, env, device: torch.device | None = None):

@@ -32,7 +32,7 @@ from tqdm import tqdm
 
 from tbc._version import __version__
 from tbc.models.safe_io import atomic_save
-from tbc.training._run_io import atomic_write_text, plot_curve, rng_state, set_rng_state
+from tbc.training._run_io import atomic_write_text, plot_curve, rng_state, same_config, set_rng_state
 from tbc.training.ddpg import TrainResult
 from tbc.training.evaluate import evaluate_policy
 
@@ -165,17 +165,6 @@ class PPOConfig:
         return d
 
 
-def _same(saved: dict[str, Any], cfg: PPOConfig, extend: bool) -> bool:
-    try:
-        old = PPOConfig.from_dict(saved).to_dict()
-    except (TypeError, ValueError):
-        return False
-    new = cfg.to_dict()
-    if extend and old["total_frames"] <= new["total_frames"]:
-        old["total_frames"] = new["total_frames"]
-    return old == new
-
-
 def _seed_all(seed: int) -> None:
     torch.manual_seed(seed)
     np.random.seed(seed)
@@ -227,7 +216,7 @@ def train_ppo(config: PPOConfig | dict[str, Any], out_dir: str | Path, *, progre
             saved = json.loads(cfg_path.read_text())
         except (json.JSONDecodeError, UnicodeDecodeError) as err:
             raise ValueError(f"{cfg_path}: unreadable run config ({err})") from err
-        if not _same(saved, cfg, extend):
+        if not same_config(PPOConfig, saved, cfg, extend=extend):
             raise ValueError(f"{out} holds a run with a different config; use another out_dir")
     atomic_write_text(json.dumps(cfg.to_dict(), indent=2), cfg_path)
 
@@ -262,7 +251,7 @@ def train_ppo(config: PPOConfig | dict[str, Any], out_dir: str | Path, *, progre
             raise ValueError(f"{ckpt_path}: unreadable checkpoint ({err})") from err
         if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
             raise ValueError(f"{ckpt_path}: not a tbc PPO checkpoint")
-        if not _same(state["config"], cfg, extend):
+        if not same_config(PPOConfig, state["config"], cfg, extend=extend):
             raise ValueError(f"{ckpt_path}: checkpoint of a different config")
         loss.load_state_dict(state["loss"])
         optim.load_state_dict(state["optim"])
