@@ -23,8 +23,8 @@ from _common import RESULTS, run_minutes_per_100k, steps_to, write_result
 RUNS = Path(__file__).resolve().parent.parent / "runs" / "scratch"
 
 
-def run_one(args: tuple[str, int, int, dict]) -> str:
-    env_id, seed, frames, overrides = args
+def run_one(args: tuple[str, int, int, dict, float | None]) -> str:
+    env_id, seed, frames, overrides, stop_at = args
     import tbc
 
     tbc.limit_threads(1)
@@ -32,7 +32,10 @@ def run_one(args: tuple[str, int, int, dict]) -> str:
 
     cfg = DDPGConfig.from_dict({"env_id": env_id, "seed": seed, "total_frames": frames, **overrides})
     out = RUNS / env_id.replace("/", "_") / f"seed{seed}"
-    train_ddpg(cfg, out, progress=False)
+    curve = out / "curve.json"
+    if stop_at is not None and curve.exists() and any(y >= stop_at for _, y in json.loads(curve.read_text())["curve"]):
+        return str(out)  # already reached the level it was to stop at
+    train_ddpg(cfg, out, progress=False, stop_at_success=stop_at)
     return str(out)
 
 
@@ -95,11 +98,13 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=200_000)
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--set", nargs="*", default=[], help="config overrides key=json-value")
+    parser.add_argument("--stop-at", type=float, default=None, metavar="SUCCESS",
+                        help="stop each run after its first evaluation at or above SUCCESS (resumable)")
     parser.add_argument("--merge-only", action="store_true")
     args = parser.parse_args()
     overrides = {k: json.loads(v) for k, v in (s.split("=", 1) for s in args.set)}
     if not args.merge_only:
-        jobs = [(e, s, args.frames, overrides) for e in args.env for s in args.seeds]
+        jobs = [(e, s, args.frames, overrides, args.stop_at) for e in args.env for s in args.seeds]
         signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))  # so that the pool's workers stop too
         with mp.get_context("spawn").Pool(args.jobs) as pool:
             for out in pool.imap_unordered(run_one, jobs):

@@ -36,7 +36,7 @@ def _task_root(teacher: str, student: str, task: str) -> Path:
 
 def run_one(job: tuple) -> str:
     (kind, seed, teacher, student, task, model_path, frames, scratch_frames, common, overrides, variant, demo_set,
-     extend_from) = job
+     extend_from, stop_at) = job
     import dataclasses
 
     import tbc
@@ -50,6 +50,8 @@ def run_one(job: tuple) -> str:
     root = _task_root(teacher, student, task)
     student_id = f"tbc/{student}{task}-v0"
     out = root / (kind if variant is None or kind != "tbc" else f"tbc_{variant}") / f"seed{seed}"
+    if stop_at is not None and _reached(out, stop_at):
+        return str(out)
     if kind == "tbc":
         demos = DemoSet.load(root / f"{demo_set}.pt")
         cfg = tbc_config(student_id, total_frames=extend_from or frames, seed=seed, **common, **overrides)
@@ -57,13 +59,20 @@ def run_one(job: tuple) -> str:
         translator = None
         if cfg.guide_cycles:
             translator = build_translator(f"tbc/{teacher}{task}-v0", student_id, PairedAutoencoder.load(model_path))
-        train_tbc(cfg, demos, out, translator=translator, progress=False, extend=extend_from is not None)
+        train_tbc(cfg, demos, out, translator=translator, progress=False, extend=extend_from is not None,
+                  stop_at_success=stop_at)
     else:
         if scratch_frames is None:
             scratch_frames = frames + DemoSet.load(root / "demos.pt").student_steps
         cfg = DDPGConfig.from_dict({"env_id": student_id, "seed": seed, "total_frames": scratch_frames, **common})
-        train_ddpg(cfg, out, progress=False)
+        train_ddpg(cfg, out, progress=False, stop_at_success=stop_at)
     return str(out)
+
+
+def _reached(run: Path, level: float) -> bool:
+    """Whether the run in ``run`` has already been evaluated at or above ``level``."""
+    f = run / "curve.json"
+    return f.exists() and any(y >= level for _, y in json.loads(f.read_text())["curve"])
 
 
 def _distance_curve(run: Path) -> list[list[float]]:
@@ -227,8 +236,13 @@ def main() -> None:
     parser.add_argument("--extend-from", type=int, default=None, metavar="FRAMES",
                         help="train finished TBC runs of FRAMES online frames further, to --frames (their BC "
                              "schedule, set by FRAMES, unchanged)")
+    parser.add_argument("--stop-at", type=float, default=None, metavar="SUCCESS",
+                        help="stop each run after its first evaluation at or above SUCCESS (resumable; flagged "
+                             "unfinished); runs that already reached it are skipped")
     parser.add_argument("--merge-only", action="store_true")
     args = parser.parse_args()
+    if args.stop_at is not None and not 0.0 < args.stop_at <= 1.0:
+        parser.error(f"--stop-at must be a success rate in (0, 1], got {args.stop_at}")
     if not args.merge_only:
         if "tbc" in args.kinds and (args.model is None or not args.model.exists()):
             parser.error(f"--model must name an existing shared-space model, got {args.model}")
@@ -244,7 +258,7 @@ def main() -> None:
             make_demos(args.teacher, args.student, task, args.model, args.demo_attempts, args.demo_seed, args.keep,
                        args.demo_set, anchor=args.anchor)
         jobs = [(kind, seed, args.teacher, args.student, task, str(args.model), args.frames, args.scratch_frames, common,
-                 overrides, args.variant, args.demo_set, args.extend_from) for task in args.tasks for seed in args.seeds for kind in args.kinds]
+                 overrides, args.variant, args.demo_set, args.extend_from, args.stop_at) for task in args.tasks for seed in args.seeds for kind in args.kinds]
         # SIGTERM must reach the workers too: SystemExit leaves the with block, whose exit terminates the pool
         signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
         with mp.get_context("spawn").Pool(min(args.jobs, len(jobs)), maxtasksperchild=1) as pool:

@@ -157,3 +157,34 @@ def test_extend_a_finished_run(tmp_path):
     more = train_ddpg({**cfg, "total_frames": 300}, tmp_path, progress=False, extend=True)
     assert more.frames == 300
     assert more.curve[:3] == first.curve and [x for x, _ in more.curve] == [0, 100, 200, 300]
+
+
+def test_stop_at_success_stops_then_resumes_exactly(tmp_path, monkeypatch):
+    import tbc.training.ddpg as ddpg_module
+
+    real = ddpg_module.evaluate_policy
+    calls = []
+
+    def second_eval_succeeds(*args, **kwargs):  # the real evaluation (same RNG use), success forced on call 2
+        ev = real(*args, **kwargs)
+        calls.append(None)
+        return {**ev, "success": 1.0 if len(calls) == 2 else 0.0}
+
+    monkeypatch.setattr(ddpg_module, "evaluate_policy", second_eval_succeeds)
+    cfg = {**TINY, "checkpoint_every": 0}
+    train_ddpg(cfg, tmp_path / "ref", progress=False)
+    calls.clear()
+    stopped = train_ddpg(cfg, tmp_path / "run", progress=False, stop_at_success=0.9)
+    assert stopped.frames == 200 and [x for x, _ in stopped.curve] == [0, 200]
+    assert stopped.extra["stopped_at_success"] == 1.0
+    saved = json.loads((tmp_path / "run" / "curve.json").read_text())
+    assert saved["finished"] is False and saved["stopped_at_success"] == 1.0
+    calls[:] = [None, None]  # the resumed run's first evaluation is the third overall
+    resumed = train_ddpg(cfg, tmp_path / "run", progress=False)
+    assert resumed.frames == 500 and resumed.extra["stopped_at_success"] is None
+    ref, ref_curve = _weights(tmp_path / "ref")
+    got, got_curve = _weights(tmp_path / "run")
+    assert got_curve == ref_curve
+    assert _same(ref, got)
+    with pytest.raises(ValueError, match="stop_at_success must be a success rate"):
+        train_ddpg(cfg, tmp_path / "bad", progress=False, stop_at_success=1.5)

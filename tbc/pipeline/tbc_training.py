@@ -136,7 +136,7 @@ def tbc_config(
 
 
 def train_tbc(config, demos: DemoSet, out_dir: str | Path, *, translator: Translator | None = None,
-              progress: bool = True, extend: bool = False):
+              progress: bool = True, extend: bool = False, stop_at_success: float | None = None):
     """Train the student with DDPG + HER + BC from ``demos`` (see :func:`tbc_config`).
 
     Args:
@@ -148,6 +148,8 @@ def train_tbc(config, demos: DemoSet, out_dir: str | Path, *, translator: Transl
             drives the guided episodes.
         progress: Show a progress bar.
         extend: Train a finished run further (see :func:`~tbc.training.train_ddpg`).
+        stop_at_success: Stop after the first evaluation at or above this success (see
+            :func:`~tbc.training.train_ddpg`).
 
     Returns:
         The :class:`~tbc.training.TrainResult`.
@@ -176,4 +178,5 @@ def train_tbc(config, demos: DemoSet, out_dir: str | Path, *, translator: Transl
         raise ValueError("DDPGConfig.guide_cycles > 0 needs a translator")
     buffer = make_demo_buffer(demos, batch_size=config.demo_batch_size, her_ratio=config.her_ratio)
     return train_ddpg(config, out_dir, demo_buffer=buffer, demo_frames=demos.student_steps,
-                      guide=None if translator is None else translator.run, progress=progress, extend=extend)
+                      guide=None if translator is None else translator.run, progress=progress, extend=extend,
+                      stop_at_success=stop_at_success)

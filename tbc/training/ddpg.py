@@ -129,6 +129,7 @@ def train_ddpg(
     guide: Any = None,
     progress: bool = True,
     extend: bool = False,
+    stop_at_success: float | None = None,
 ) -> TrainResult:
     """Train DDPG + HER (+ BC on ``demo_buffer``) and write logs, checkpoints and a curve to ``out_dir``.
 
@@ -146,6 +147,10 @@ def train_ddpg(
         progress: Show a tqdm bar.
         extend: Continue a run in ``out_dir`` whose config differs only by a smaller ``total_frames`` (a
             finished run trained further; every other field, the BC schedule included, must match).
+        stop_at_success: Stop (checkpointed, ``finished: false`` in ``curve.json``, ``stopped_at_success`` set)
+            after the first evaluation whose success reaches this value, before ``total_frames``; the run
+            resumes from there like any interrupted run. Not part of the config: it decides when to stop,
+            not what is trained, so a run stopped this way and resumed without it is the same run.
 
     Returns:
         A :class:`TrainResult`.
@@ -172,6 +177,9 @@ def train_ddpg(
     from tbc.replay import EpisodeWriter, sample_with_demos
 
     cfg = config if isinstance(config, DDPGConfig) else DDPGConfig.from_dict(config)
+    if stop_at_success is not None and (isinstance(stop_at_success, bool) or not isinstance(stop_at_success, (int, float))
+                                        or not 0.0 < stop_at_success <= 1.0):
+        raise ValueError(f"stop_at_success must be a success rate in (0, 1] or None, got {stop_at_success!r}")
     if (cfg.demo_batch_size or cfg.pretrain_updates) and demo_buffer is None:
         raise ValueError("DDPGConfig.demo_batch_size > 0 or pretrain_updates > 0 needs a demo_buffer")
     if cfg.guide_cycles and guide is None:
@@ -262,6 +270,7 @@ def train_ddpg(
         collector.set_seed(cfg.seed * 1_000_003 + cycle)
     it = iter(collector)
     next_ckpt = (frames // cfg.checkpoint_every + 1) * cfg.checkpoint_every if cfg.checkpoint_every else None
+    stopped = None
     try:
         while True:
             if frames >= next_eval:
@@ -275,6 +284,9 @@ def train_ddpg(
                 (out / "curve.json").write_text(json.dumps({"curve": curve, "timings": timings, "frames": frames,
                                                             "finished": False}, indent=2))
                 next_eval += cfg.eval_every
+                if stop_at_success is not None and ev["success"] >= stop_at_success and frames < cfg.total_frames:
+                    stopped = ev["success"]
+                    break
             if frames >= cfg.total_frames:
                 break
             t0 = time.perf_counter()
@@ -316,11 +328,14 @@ def train_ddpg(
         bar.close()
         collector.shutdown()
     save()
-    (out / "curve.json").write_text(json.dumps({"curve": curve, "timings": timings, "frames": frames,
-                                                "finished": True}, indent=2))
+    summary = {"curve": curve, "timings": timings, "frames": frames, "finished": stopped is None}
+    if stopped is not None:
+        summary["stopped_at_success"] = stopped
+    (out / "curve.json").write_text(json.dumps(summary, indent=2))
     _plot_curve(curve, out / "curve.png", title=cfg.env_id)
     return TrainResult(curve=curve, frames=frames, timings=timings, actor=ac.actor, out_dir=out,
-                       extra={"device": str(device), "collector": cfg.collector, "num_workers": cfg.num_workers})
+                       extra={"device": str(device), "collector": cfg.collector, "num_workers": cfg.num_workers,
+                              "stopped_at_success": stopped})
 
 
 def _update(loss, optim_actor, optim_critic, sample):
