@@ -56,10 +56,12 @@ def test_multiasync_collector_trains(tmp_path):
     assert res.timings["update"] > 0
 
 
-def test_resume_after_sigkill_is_exact(tmp_path):
-    train_ddpg(TINY, tmp_path / "ref", progress=False)
+@pytest.mark.parametrize("fused", [False, True], ids=["adam", "fused_adam"])
+def test_resume_after_sigkill_is_exact(tmp_path, fused):
+    cfg = {**TINY, "fused_adam": fused}
+    train_ddpg(cfg, tmp_path / "ref", progress=False)
     killed = tmp_path / "killed"
-    code = f"from tbc.training import train_ddpg; train_ddpg({TINY!r}, {str(killed)!r}, progress=False)"
+    code = f"from tbc.training import train_ddpg; train_ddpg({cfg!r}, {str(killed)!r}, progress=False)"
     proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 180
     while time.time() < deadline and not (killed / "checkpoint.pt").exists():
@@ -69,7 +71,9 @@ def test_resume_after_sigkill_is_exact(tmp_path):
     assert (killed / "checkpoint.pt").exists()
     frames_at_kill = torch.load(killed / "checkpoint.pt", weights_only=False)["frames"]
     assert frames_at_kill < TINY["total_frames"]
-    train_ddpg(TINY, killed, progress=False)
+    train_ddpg(cfg, killed, progress=False)
+    assert torch.load(killed / "checkpoint.pt", weights_only=False)["optim_actor"]["param_groups"][0]["fused"] is (
+        True if fused else None)
     ref, ref_curve = _weights(tmp_path / "ref")
     got, got_curve = _weights(killed)
     assert got_curve == ref_curve

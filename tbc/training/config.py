@@ -52,6 +52,10 @@ class DDPGConfig:
             with a target update every ``updates_per_cycle`` updates).
         guide_cycles: For this many first cycles, one extra episode per cycle is driven by the translated
             teacher (``guide`` argument of :func:`~tbc.training.train_ddpg`); its steps count as frames.
+        fused_adam: Use ``torch.optim.Adam(fused=True)`` (one kernel per step over all parameters):
+            1.2x faster updates measured on this CPU (``benchmarks/results/update_cost_update.json``), other
+            rounding than the default Adam, so runs differ from unfused ones bit for bit. Off by default so
+            that configs saved before the field existed keep meaning what they trained with.
         make_kwargs: Extra keyword arguments for the env.
         device: Learner device (networks, optimisers, replay storage, losses): ``"auto"`` (CUDA when
             available, else CPU), ``"cpu"``, ``"cuda"`` or ``"cuda:N"``. Collection always runs on CPU.
@@ -105,6 +109,7 @@ class DDPGConfig:
     pretrain_updates: int = 0
     pretrain_actor: str = "ddpg_bc"
     guide_cycles: int = 0
+    fused_adam: bool = False
     make_kwargs: dict[str, Any] = field(default_factory=dict)
     device: str = "auto"
     collector: str = "single"
@@ -133,8 +138,9 @@ class DDPGConfig:
                 raise ValueError(f"DDPGConfig.{name} must be a finite number >= 0, got {getattr(self, name)!r}")
         if not 0.0 <= self.random_eps <= 1.0:
             raise ValueError(f"DDPGConfig.random_eps must be in [0, 1], got {self.random_eps!r}")
-        if not isinstance(self.q_filter, bool):
-            raise TypeError(f"DDPGConfig.q_filter must be a bool, got {self.q_filter!r}")
+        for name in ("q_filter", "fused_adam"):
+            if not isinstance(getattr(self, name), bool):
+                raise TypeError(f"DDPGConfig.{name} must be a bool, got {getattr(self, name)!r}")
         if not isinstance(self.make_kwargs, dict):
             raise TypeError(f"DDPGConfig.make_kwargs must be a dict, got {self.make_kwargs!r}")
         for name in ("seed", "eval_seed"):

@@ -115,8 +115,9 @@ def _build(cfg: DDPGConfig, env, device: torch.device | None = None):
     loss = DDPGBCLoss(ac.actor, ac.critic, gamma=cfg.gamma, action_l2_coef=cfg.action_l2,
                       bc_coef=schedule, q_filter=cfg.q_filter)
     updater = SoftUpdate(loss, eps=cfg.polyak)
-    optim_actor = torch.optim.Adam(loss.actor_network_params.values(True, True), lr=cfg.actor_lr)
-    optim_critic = torch.optim.Adam(loss.value_network_params.values(True, True), lr=cfg.critic_lr)
+    fused = {"fused": True} if cfg.fused_adam else {}
+    optim_actor = torch.optim.Adam(loss.actor_network_params.values(True, True), lr=cfg.actor_lr, **fused)
+    optim_critic = torch.optim.Adam(loss.value_network_params.values(True, True), lr=cfg.critic_lr, **fused)
     return ac, buffer, loss, updater, optim_actor, optim_critic
 
 
