@@ -5,7 +5,9 @@ the student's simulator; successful episodes kept, every student step spent coun
 TBC run (``tbc.pipeline.tbc_config`` defaults + ``--set``) and a scratch run (``DDPGConfig`` defaults,
 ``total_frames`` = TBC's online frames + the demos' steps) train side by side (``--jobs`` processes).
 Runs live in ``runs/tbc/<pair>/<task>/{tbc,scratch}/seed<k>`` and resume from their checkpoints; the
-result merges whatever exists (unfinished runs are flagged).
+result merges whatever exists (unfinished runs are flagged). ``--variant V`` puts TBC runs in ``tbc_V/``;
+``--scratch-variant S`` with ``--scratch-set`` puts scratch runs with other settings in ``scratch_S/``, and a
+TBC kind whose name ends in ``_S`` is then compared with ``scratch_S`` instead of ``scratch``.
 
 Usage: python benchmarks/tbc_vs_scratch.py --model runs/zero_shot/<pair>/ae.pt --task Push --seeds 0 --frames 150000
 Writes ``benchmarks/results/tbc.json`` (curves ``tbc/<env id>/seed<k>`` and ``scratch/<env id>/seed<k>``,
@@ -36,7 +38,7 @@ def _task_root(teacher: str, student: str, task: str) -> Path:
 
 def run_one(job: tuple) -> str:
     (kind, seed, teacher, student, task, model_path, frames, scratch_frames, common, overrides, variant, demo_set,
-     extend_from, stop_at) = job
+     extend_from, stop_at, scratch_variant, scratch_overrides) = job
     import dataclasses
 
     import tbc
@@ -49,7 +51,8 @@ def run_one(job: tuple) -> str:
 
     root = _task_root(teacher, student, task)
     student_id = f"tbc/{student}{task}-v0"
-    out = root / (kind if variant is None or kind != "tbc" else f"tbc_{variant}") / f"seed{seed}"
+    name = variant if kind == "tbc" else scratch_variant
+    out = root / (kind if name is None else f"{kind}_{name}") / f"seed{seed}"
     if stop_at is not None and _reached(out, stop_at):
         return str(out)
     if kind == "tbc":
@@ -64,7 +67,8 @@ def run_one(job: tuple) -> str:
     else:
         if scratch_frames is None:
             scratch_frames = frames + DemoSet.load(root / "demos.pt").student_steps
-        cfg = DDPGConfig.from_dict({"env_id": student_id, "seed": seed, "total_frames": scratch_frames, **common})
+        cfg = DDPGConfig.from_dict({"env_id": student_id, "seed": seed, "total_frames": scratch_frames, **common,
+                                    **scratch_overrides})
         train_ddpg(cfg, out, progress=False, stop_at_success=stop_at)
     return str(out)
 
@@ -132,9 +136,10 @@ def merge(teacher: str, student: str, tasks: list[str]) -> dict:
                     med[kind] = float(np.median(hits))
                     metrics[f"steps_to_{level}/{kind}/{env_id}/median"] = med[kind]
             for kind in med:
-                if kind != "scratch" and "scratch" in med:
+                base = _baseline(kind, per_kind)
+                if base is not None and base in med:
                     name = "" if kind == "tbc" else f"{kind}/"
-                    metrics[f"ratio_steps_to_{level}/{name}{env_id}"] = round(med[kind] / med["scratch"], 3)
+                    metrics[f"ratio_steps_to_{level}/{name}{env_id}"] = round(med[kind] / med[base], 3)
         for kind, runs in per_kind.items():
             if runs:
                 metrics[f"final_success/{kind}/{env_id}/median"] = float(np.median([d["curve"][-1][1] for _, d in runs]))
@@ -144,6 +149,16 @@ def merge(teacher: str, student: str, tasks: list[str]) -> dict:
                  extra={"distance_curves": dist, "demos": demo_info, "unfinished": unfinished})
     _plot(curves, dist, RESULTS / "tbc.png")
     return metrics
+
+
+def _baseline(kind: str, kinds) -> str | None:
+    """The scratch kind a TBC kind is compared with: ``scratch_S`` when ``kind`` ends in ``_S``, else ``scratch``."""
+    if kind.startswith("scratch"):
+        return None
+    for other in kinds:
+        if other.startswith("scratch_") and kind.endswith("_" + other.removeprefix("scratch_")):
+            return other
+    return "scratch"
 
 
 def _plot(curves: dict, dist: dict, path: Path) -> None:
@@ -231,6 +246,10 @@ def main() -> None:
     parser.add_argument("--kinds", nargs="+", default=["tbc", "scratch"], choices=["tbc", "scratch"])
     parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="TBC config overrides (JSON values)")
     parser.add_argument("--variant", default=None, help="ablation name: TBC runs go to tbc_<variant>/")
+    parser.add_argument("--scratch-set", nargs="*", default=[], metavar="KEY=VALUE",
+                        help="scratch config overrides (JSON values); needs --scratch-variant")
+    parser.add_argument("--scratch-variant", default=None,
+                        help="scratch runs go to scratch_<name>/ and are the baseline of TBC kinds ending in _<name>")
     parser.add_argument("--demo-set", default="demos",
                         help="name of the demo set (runs/tbc/<pair>/<task>/<name>.pt): one per model / keep rule")
     parser.add_argument("--extend-from", type=int, default=None, metavar="FRAMES",
@@ -241,6 +260,8 @@ def main() -> None:
                              "unfinished); runs that already reached it are skipped")
     parser.add_argument("--merge-only", action="store_true")
     args = parser.parse_args()
+    if bool(args.scratch_set) != (args.scratch_variant is not None):
+        parser.error("--scratch-set and --scratch-variant go together (other scratch settings need their own folder)")
     if args.stop_at is not None and not 0.0 < args.stop_at <= 1.0:
         parser.error(f"--stop-at must be a success rate in (0, 1], got {args.stop_at}")
     if not args.merge_only:
@@ -248,6 +269,7 @@ def main() -> None:
             parser.error(f"--model must name an existing shared-space model, got {args.model}")
         try:
             overrides = parse_overrides(args.set)
+            scratch_overrides = parse_overrides(args.scratch_set)
         except ValueError as err:
             parser.error(str(err))
         common = {"eval_every": args.eval_every, "eval_episodes": args.eval_episodes,
@@ -258,7 +280,8 @@ def main() -> None:
             make_demos(args.teacher, args.student, task, args.model, args.demo_attempts, args.demo_seed, args.keep,
                        args.demo_set, anchor=args.anchor)
         jobs = [(kind, seed, args.teacher, args.student, task, str(args.model), args.frames, args.scratch_frames, common,
-                 overrides, args.variant, args.demo_set, args.extend_from, args.stop_at) for task in args.tasks for seed in args.seeds for kind in args.kinds]
+                 overrides, args.variant, args.demo_set, args.extend_from, args.stop_at, args.scratch_variant,
+                 scratch_overrides) for task in args.tasks for seed in args.seeds for kind in args.kinds]
         # SIGTERM must reach the workers too: SystemExit leaves the with block, whose exit terminates the pool
         signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
         with mp.get_context("spawn").Pool(min(args.jobs, len(jobs)), maxtasksperchild=1) as pool:
