@@ -151,7 +151,8 @@ def train_ddpg(
         stop_at_success: Stop (checkpointed, ``finished: false`` in ``curve.json``, ``stopped_at_success`` set)
             after the first evaluation whose success reaches this value, before ``total_frames``; the run
             resumes from there like any interrupted run. Not part of the config: it decides when to stop,
-            not what is trained, so a run stopped this way and resumed without it is the same run.
+            not what is trained, so a run stopped this way and resumed without it is the same run (resumed
+            with it, the run goes on to the next evaluation at or above the level).
 
     Returns:
         A :class:`TrainResult`.
