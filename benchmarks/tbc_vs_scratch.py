@@ -168,28 +168,36 @@ def _plot(curves: dict, dist: dict, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     envs = sorted({label.split("/", 1)[1].rsplit("/", 1)[0] for label in curves})
-    fig, axes = plt.subplots(2, max(1, len(envs)), figsize=(5.2 * max(1, len(envs)), 6.4), squeeze=False)
-    palette = ["tab:blue", "tab:green", "tab:red", "tab:purple", "tab:brown"]
-    kinds = sorted({label.split("/", 1)[0] for label in curves} - {"scratch"})
-    colours = {"scratch": "tab:orange", **{k: palette[i % len(palette)] for i, k in enumerate(kinds)}}
+    fig, axes = plt.subplots(2, max(1, len(envs)), figsize=(5.6 * max(1, len(envs)), 6.6), squeeze=False)
+    palette = [c for c in plt.get_cmap("tab10").colors if c != plt.get_cmap("tab10").colors[1]]  # orange: scratch
+    kinds = sorted({label.split("/", 1)[0] for label in curves})
+    styles = {}
+    for i, kind in enumerate(k for k in kinds if not k.startswith("scratch")):
+        styles[kind] = {"color": palette[i % len(palette)], "linestyle": "-"}
+    for i, kind in enumerate(k for k in kinds if k.startswith("scratch")):
+        styles[kind] = {"color": "tab:orange", "linestyle": ["-", "--", ":"][i % 3]}
     for col, env_id in enumerate(envs):
+        shown = set()
         for label, curve in sorted(curves.items()):
             kind, rest = label.split("/", 1)
             if not rest.startswith(env_id + "/") or not curve:
                 continue
             x, y = zip(*curve, strict=True)
-            axes[0, col].plot(x, y, color=colours[kind], alpha=0.8, label=f"{kind} {rest.rsplit('/', 1)[1]}")
+            # one legend entry per kind (its seeds share the style)
+            axes[0, col].plot(x, y, alpha=0.75, lw=1.2, label=None if kind in shown else kind, **styles[kind])
+            shown.add(kind)
             if dist.get(label):
                 dx, dy = zip(*dist[label], strict=True)
-                axes[1, col].plot(dx, dy, color=colours[kind], alpha=0.8)
+                axes[1, col].plot(dx, dy, alpha=0.75, lw=1.2, **styles[kind])
         axes[0, col].set_title(env_id)
         axes[0, col].set_ylabel("success (100 fixed episodes)")
         axes[0, col].set_ylim(-0.02, 1.02)
-        axes[0, col].legend(fontsize=7)
+        axes[0, col].legend(fontsize=7, title="kind (one line per seed)", title_fontsize=7)
         axes[1, col].set_ylabel("closest gripper-object distance [m]")
         axes[1, col].set_xlabel("student env steps (TBC: demo steps included)")
         for ax in axes[:, col]:
             ax.grid(alpha=0.3)
+            ax.xaxis.set_major_formatter(lambda v, _pos: f"{v / 1000:g} k")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
