@@ -46,6 +46,12 @@ def steps_to(curve: list[list[float]], level: float) -> float | None:
     return next((x for x, y in curve if y >= level), None)
 
 
+def reached(run: Path, level: float) -> bool:
+    """Whether the run folder ``run`` (its ``curve.json``) has been evaluated at or above ``level``."""
+    f = run / "curve.json"
+    return f.exists() and steps_to(json.loads(f.read_text())["curve"], level) is not None
+
+
 def run_minutes_per_100k(data: dict) -> float:
     """Wall minutes per 100 k env steps of a ``curve.json`` of :func:`tbc.training.train_ddpg`."""
     return round(sum(data["timings"].values()) / data["frames"] * 1e5 / 60, 2)

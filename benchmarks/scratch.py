@@ -18,7 +18,9 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from _common import RESULTS, run_minutes_per_100k, steps_to, write_result
+from _common import RESULTS, reached, run_minutes_per_100k, steps_to, write_result
+
+from tbc.cli import success_level
 
 RUNS = Path(__file__).resolve().parent.parent / "runs" / "scratch"
 
@@ -32,8 +34,7 @@ def run_one(args: tuple[str, int, int, dict, float | None]) -> str:
 
     cfg = DDPGConfig.from_dict({"env_id": env_id, "seed": seed, "total_frames": frames, **overrides})
     out = RUNS / env_id.replace("/", "_") / f"seed{seed}"
-    curve = out / "curve.json"
-    if stop_at is not None and curve.exists() and any(y >= stop_at for _, y in json.loads(curve.read_text())["curve"]):
+    if stop_at is not None and reached(out, stop_at):
         return str(out)  # already reached the level it was to stop at
     train_ddpg(cfg, out, progress=False, stop_at_success=stop_at)
     return str(out)
@@ -98,7 +99,7 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=200_000)
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--set", nargs="*", default=[], help="config overrides key=json-value")
-    parser.add_argument("--stop-at", type=float, default=None, metavar="SUCCESS",
+    parser.add_argument("--stop-at", type=success_level, default=None, metavar="SUCCESS",
                         help="stop each run after its first evaluation at or above SUCCESS (resumable)")
     parser.add_argument("--merge-only", action="store_true")
     args = parser.parse_args()

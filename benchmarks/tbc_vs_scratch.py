@@ -25,9 +25,9 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from _common import RESULTS, run_minutes_per_100k, steps_to, write_result
+from _common import RESULTS, reached, run_minutes_per_100k, steps_to, write_result
 
-from tbc.cli import parse_overrides
+from tbc.cli import parse_overrides, success_level
 
 RUNS = Path(__file__).resolve().parent.parent / "runs" / "tbc"
 
@@ -53,7 +53,7 @@ def run_one(job: tuple) -> str:
     student_id = f"tbc/{student}{task}-v0"
     name = variant if kind == "tbc" else scratch_variant
     out = root / (kind if name is None else f"{kind}_{name}") / f"seed{seed}"
-    if stop_at is not None and _reached(out, stop_at):
+    if stop_at is not None and reached(out, stop_at):
         return str(out)
     if kind == "tbc":
         demos = DemoSet.load(root / f"{demo_set}.pt")
@@ -71,12 +71,6 @@ def run_one(job: tuple) -> str:
                                     **scratch_overrides})
         train_ddpg(cfg, out, progress=False, stop_at_success=stop_at)
     return str(out)
-
-
-def _reached(run: Path, level: float) -> bool:
-    """Whether the run in ``run`` has already been evaluated at or above ``level``."""
-    f = run / "curve.json"
-    return f.exists() and any(y >= level for _, y in json.loads(f.read_text())["curve"])
 
 
 def _distance_curve(run: Path) -> list[list[float]]:
@@ -263,15 +257,13 @@ def main() -> None:
     parser.add_argument("--extend-from", type=int, default=None, metavar="FRAMES",
                         help="train finished TBC runs of FRAMES online frames further, to --frames (their BC "
                              "schedule, set by FRAMES, unchanged)")
-    parser.add_argument("--stop-at", type=float, default=None, metavar="SUCCESS",
+    parser.add_argument("--stop-at", type=success_level, default=None, metavar="SUCCESS",
                         help="stop each run after its first evaluation at or above SUCCESS (resumable; flagged "
                              "unfinished); runs that already reached it are skipped")
     parser.add_argument("--merge-only", action="store_true")
     args = parser.parse_args()
     if bool(args.scratch_set) != (args.scratch_variant is not None):
         parser.error("--scratch-set and --scratch-variant go together (other scratch settings need their own folder)")
-    if args.stop_at is not None and not 0.0 < args.stop_at <= 1.0:
-        parser.error(f"--stop-at must be a success rate in (0, 1], got {args.stop_at}")
     if not args.merge_only:
         if "tbc" in args.kinds and (args.model is None or not args.model.exists()):
             parser.error(f"--model must name an existing shared-space model, got {args.model}")

@@ -13,7 +13,7 @@ import argparse
 from pathlib import Path
 
 import tbc
-from tbc.cli import parse_overrides
+from tbc.cli import parse_overrides, success_level
 
 
 def main(argv: list[str] | None = None):
@@ -25,7 +25,7 @@ def main(argv: list[str] | None = None):
     parser.add_argument("--eval-every", type=int, default=10_000)
     parser.add_argument("--eval-episodes", type=int, default=100)
     parser.add_argument("--checkpoint-every", type=int, default=20_000)
-    parser.add_argument("--stop-at", type=float, default=None, metavar="SUCCESS",
+    parser.add_argument("--stop-at", type=success_level, default=None, metavar="SUCCESS",
                         help="stop after the first evaluation at or above SUCCESS (the run stays resumable)")
     parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
                         help="other DDPGConfig fields, values as JSON (e.g. batch_size=512)")
@@ -39,8 +39,6 @@ def main(argv: list[str] | None = None):
         parser.error(str(err))
     if args.seed < 0:
         parser.error(f"--seed must be >= 0, got {args.seed}")
-    if args.stop_at is not None and not 0.0 < args.stop_at <= 1.0:
-        parser.error(f"--stop-at must be a success rate in (0, 1], got {args.stop_at}")
     try:
         cfg = DDPGConfig.from_dict({"env_id": args.env, "seed": args.seed, "total_frames": args.frames,
                                     "eval_every": args.eval_every, "eval_episodes": args.eval_episodes,

@@ -17,7 +17,7 @@ import argparse
 from pathlib import Path
 
 import tbc
-from tbc.cli import parse_overrides
+from tbc.cli import parse_overrides, success_level
 
 
 def main(argv: list[str] | None = None):
@@ -32,15 +32,13 @@ def main(argv: list[str] | None = None):
     parser.add_argument("--out", type=Path, default=Path("runs/tbc"))
     parser.add_argument("--eval-every", type=int, default=10_000)
     parser.add_argument("--eval-episodes", type=int, default=100)
-    parser.add_argument("--stop-at", type=float, default=None, metavar="SUCCESS",
+    parser.add_argument("--stop-at", type=success_level, default=None, metavar="SUCCESS",
                         help="stop after the first evaluation at or above SUCCESS (the run stays resumable)")
     parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
                         help="DDPGConfig fields or tbc_config arguments, values as JSON (e.g. demo_batch_size=128)")
     args = parser.parse_args(argv)
     if args.demos < 1 or args.frames < 1:
         parser.error(f"--demos and --frames must be >= 1, got {args.demos} and {args.frames}")
-    if args.stop_at is not None and not 0.0 < args.stop_at <= 1.0:
-        parser.error(f"--stop-at must be a success rate in (0, 1], got {args.stop_at}")
     if not args.model.exists():
         parser.error(f"--model {args.model} does not exist; train one with examples/train_shared_space.py")
     try:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from typing import Any
 
-__all__ = ["parse_overrides"]
+__all__ = ["parse_overrides", "success_level"]
 
 
 def parse_overrides(items: list[str]) -> dict[str, Any]:
@@ -33,3 +33,25 @@ def parse_overrides(items: list[str]) -> dict[str, Any]:
         except json.JSONDecodeError:
             raise ValueError(f"--set {key}: value must be JSON, got {value!r}") from None
     return out
+
+
+def success_level(text: str) -> float:
+    """``argparse`` type of a success rate in ``(0, 1]`` (``--stop-at``).
+
+    Raises:
+        argparse.ArgumentTypeError: If ``text`` is not a number in ``(0, 1]``.
+
+    Example:
+        >>> from tbc.cli import success_level
+        >>> success_level("0.9")
+        0.9
+    """
+    import argparse
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a success rate in (0, 1], got {text!r}") from None
+    if not 0.0 < value <= 1.0:
+        raise argparse.ArgumentTypeError(f"expected a success rate in (0, 1], got {text!r}")
+    return value
