@@ -46,6 +46,23 @@ def test_train_from_scratch_smoke(tmp_path):
          "--set", "batch_size=16", "updates_per_cycle=2", "hidden=[16]", "episodes_per_cycle=1"])
     assert res.frames == 200 and len(res.curve) == 3
     assert (tmp_path / "s" / "curve.png").exists()
+    # the saved policy, reloaded, is the one training evaluated: same seeds give the curve's last point
+    ev = _load("evaluate_policy").main(["--run", str(tmp_path / "s"), "--episodes", "2", "--seed", "1000000",
+                                        "--out", str(tmp_path / "ev.json"), "--filmstrip", str(tmp_path / "ep.png")])
+    assert ev["success"] == res.curve[-1][1] and ev["trained_frames"] == 200
+    assert json.loads((tmp_path / "ev.json").read_text()) == ev
+    from PIL import Image
+
+    width, height = Image.open(tmp_path / "ep.png").size
+    assert (width, height) == (8 * 480, 480)  # 8 frames of the default 480 x 480 render side by side
+
+
+def test_evaluate_policy_missing_run(tmp_path, capsys):
+    import pytest
+
+    with pytest.raises(SystemExit):
+        _load("evaluate_policy").main(["--run", str(tmp_path / "nothing")])
+    assert "no tbc DDPG checkpoint" in capsys.readouterr().err
 
 
 def test_train_from_scratch_bad_config(capsys):

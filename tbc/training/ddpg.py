@@ -19,7 +19,7 @@ import json
 import random
 import time
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -37,7 +37,7 @@ from tbc.training._run_io import set_rng_state as _set_rng_state
 from tbc.training.config import DDPGConfig
 from tbc.training.evaluate import evaluate_policy
 
-__all__ = ["TRANSITION_KEYS", "TrainResult", "train_ddpg"]
+__all__ = ["TRANSITION_KEYS", "TrainResult", "load_policy", "train_ddpg"]
 
 # What the agent and demo buffers store: what the loss and HER relabelling read, nothing more.
 TRANSITION_KEYS = (
@@ -338,6 +338,58 @@ def train_ddpg(
     return TrainResult(curve=curve, frames=frames, timings=timings, actor=ac.actor, out_dir=out,
                        extra={"device": str(device), "collector": cfg.collector, "num_workers": cfg.num_workers,
                               "stopped_at_success": stopped})
+
+
+def load_policy(path: str | Path, *, device: str | torch.device = "cpu") -> Any:
+    """The trained deterministic actor of a :func:`train_ddpg` run (or of a TBC run), from its checkpoint.
+
+    The actor comes with its observation and goal normalisers, in eval mode, without the exploration noise:
+    the policy :func:`train_ddpg` evaluates. The replay buffers and optimisers in the checkpoint are not
+    kept.
+
+    Args:
+        path: A run folder (holding ``checkpoint.pt``) or a checkpoint file.
+        device: Where the actor's parameters go.
+
+    Returns:
+        A TensorDict module reading ``observation`` and ``desired_goal`` and writing ``action``; the run's
+        :class:`~tbc.training.DDPGConfig` is its ``tbc_config`` attribute and its env steps its
+        ``tbc_frames`` attribute.
+
+    Raises:
+        FileNotFoundError: No checkpoint at ``path``.
+        ValueError: The file is not a readable tbc DDPG checkpoint.
+
+    Example:
+        >>> import tempfile
+        >>> from tbc.training import DDPGConfig, evaluate_policy, load_policy, train_ddpg
+        >>> cfg = DDPGConfig("tbc/FetchPush-v0", total_frames=100, eval_every=100, eval_episodes=2,
+        ...                  hidden=(16,), batch_size=8, updates_per_cycle=1, episodes_per_cycle=1)
+        >>> run = tempfile.mkdtemp()
+        >>> result = train_ddpg(cfg, run, progress=False)
+        >>> policy = load_policy(run)
+        >>> evaluate_policy(policy, cfg.env_id, episodes=2, seed=cfg.eval_seed)["success"] == result.curve[-1][1]
+        True
+    """
+    from tbc.envs import make_env
+
+    path = Path(path)
+    ckpt_path = path / "checkpoint.pt" if path.is_dir() else path
+    if not ckpt_path.is_file():
+        raise FileNotFoundError(f"no tbc DDPG checkpoint at {ckpt_path}")
+    try:
+        state = torch.load(ckpt_path, weights_only=False, map_location="cpu", mmap=True)
+    except Exception as err:  # noqa: BLE001 - name the file
+        raise ValueError(f"{ckpt_path}: unreadable checkpoint ({err})") from err
+    _check_checkpoint(state, ckpt_path)
+    cfg = DDPGConfig.from_dict(state["config"])
+    env = make_env(cfg.env_id, **cfg.make_kwargs)
+    ac, _, loss, *_ = _build(replace(cfg, buffer_size=cfg.batch_size), env)  # the buffer is not restored
+    loss.load_state_dict(state["loss"])
+    env.close()
+    actor = ac.actor.to(device).eval()
+    actor.tbc_config, actor.tbc_frames = cfg, int(state["frames"])
+    return actor
 
 
 def _update(loss, optim_actor, optim_critic, sample):
