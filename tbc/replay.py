@@ -34,7 +34,7 @@ from typing import Any, Literal
 import numpy as np
 import torch
 from tensordict import TensorDictBase
-from tensordict.utils import NestedKey
+from tensordict.utils import NestedKey, unravel_key
 from torchrl.data import HERReplayBuffer, LazyMemmapStorage, LazyTensorStorage
 from torchrl.data.replay_buffers.her import HindsightStrategy
 
@@ -156,6 +156,22 @@ class EpisodeHERReplayBuffer(HERReplayBuffer):
     full: an episode that runs from the end of the storage to its start is one episode (the write
     cursor remains a boundary, as in the parent). Before the storage is full the two are identical.
 
+    With ``n_steps > 1`` every sampled transition ``t`` becomes an n-step one *after* relabelling:
+    ``("next", reward)`` is ``sum_k gamma^k R(ag_{t+k+1}, g)`` over ``k < m`` with the row's (possibly
+    relabelled) goal ``g``, the other ``"next"`` entries come from transition ``t + m - 1``, and
+    ``steps_to_next_obs`` holds ``m = min(n_steps, steps left in the episode)``, which TorchRL's value
+    estimators read to discount the bootstrap by ``gamma ** m``. Relabelling happens at sample time,
+    so TorchRL's write-time :class:`~torchrl.envs.transforms.MultiStepTransform` cannot do this. The
+    returns are those of the behaviour policy (no off-policy correction), the usual bias of n-step
+    HER.
+
+    Args:
+        reward_fn: Goal reward reading a relabelled TensorDict (see :class:`GoalRewardFn`).
+        n_steps: Length of the sampled returns; 1 (default) is plain one-step HER.
+        gamma: Discount of the n-step returns; required when ``n_steps > 1``.
+        steps_key: Where the number of steps to the next observation goes.
+        **kwargs: Those of :class:`~torchrl.data.HERReplayBuffer`.
+
     Example:
         >>> import torch
         >>> from tensordict import TensorDict
@@ -170,6 +186,54 @@ class EpisodeHERReplayBuffer(HERReplayBuffer):
         >>> rb.sample()[("next", "reward")].shape
         torch.Size([4, 1])
     """
+
+    def __init__(self, reward_fn: Callable[[TensorDictBase], torch.Tensor], *, n_steps: int = 1,
+                 gamma: float | None = None, steps_key: NestedKey = "steps_to_next_obs", **kwargs: Any) -> None:
+        if isinstance(n_steps, bool) or not isinstance(n_steps, int) or n_steps < 1:
+            raise ValueError(f"n_steps must be a positive int, got {n_steps!r}")
+        if n_steps > 1 and (gamma is None or isinstance(gamma, bool) or not 0 < float(gamma) <= 1):
+            raise ValueError(f"n_steps > 1 needs the discount gamma in (0, 1], got {gamma!r}")
+        super().__init__(reward_fn, **kwargs)
+        self.n_steps, self.gamma, self.steps_key = n_steps, None if gamma is None else float(gamma), steps_key
+
+    def _sample(self, batch_size: int) -> tuple[Any, dict]:
+        data, info = super()._sample(batch_size)  # HER-relabelled one-step transitions
+        if self.n_steps == 1:
+            return data, info
+        episode_ends = self._get_episode_ends(self._storage)
+        idx = info["index"][0] if isinstance(info["index"], tuple) else info["index"]
+        idx = torch.as_tensor(idx).to(torch.long)
+        steps = torch.ones(idx.shape[0], 1, dtype=torch.long, device=data.device)
+        if len(episode_ends) == 0:  # no finished episode yet: no boundary is known, stay one-step
+            with data.unlock_():
+                data.set(self.steps_key, steps)
+            return data, info
+        _, ep_end = self._get_episode_range(idx, episode_ends)
+        n = len(self._storage)
+        offsets = torch.arange(self.n_steps, device=idx.device)
+        rows = idx.unsqueeze(-1) + offsets  # [B, n]: t, t + 1, ... (unwrapped, like ep_end)
+        valid = rows <= ep_end.to(idx.device).unsqueeze(-1)
+        rows = torch.minimum(rows, ep_end.to(idx.device).unsqueeze(-1)) % n
+        future = self._storage.get(rows.reshape(-1)).reshape(*rows.shape).to(data.device)
+        goal = data.get(self.goal_key)
+        relabel = future.select(self.achieved_goal_key).clone()
+        relabel.set(self.goal_key, goal.unsqueeze(1).expand(*rows.shape, goal.shape[-1]))
+        rewards = self.reward_fn(relabel).reshape(*rows.shape).to(data.get(self.reward_key).dtype)
+        valid = valid.to(data.device)
+        discounts = self.gamma ** offsets.to(device=data.device, dtype=rewards.dtype)
+        ret = (rewards * discounts * valid).sum(-1, keepdim=True)
+        m = valid.sum(-1)  # steps taken, >= 1
+        last = future[torch.arange(rows.shape[0], device=data.device), m - 1]
+        with data.unlock_():
+            data.set(self.reward_key, ret.reshape(data.get(self.reward_key).shape))
+            nxt = last.get("next")
+            for key in nxt.keys(True, True):
+                full = ("next", *((key,) if isinstance(key, str) else key))
+                if full != unravel_key(self.reward_key) and full != unravel_key(self._next_key(self.goal_key)) \
+                        and data.get(full, None) is not None:
+                    data.set(full, nxt.get(key))
+            data.set(self.steps_key, m.unsqueeze(-1))
+        return data, info
 
     def _storage_cache_key(self, storage: Any) -> tuple:
         # torchrl 0.15 keys its episode-end cache on the storage's raw ``_last_cursor``, a tensor after
@@ -214,6 +278,8 @@ def make_her_buffer(
     reward_key: NestedKey = ("next", "reward"),
     end_key: NestedKey = ("next", "done"),
     device: torch.device | str | None = None,
+    n_steps: int = 1,
+    gamma: float | None = None,
     **kwargs: Any,
 ) -> EpisodeHERReplayBuffer:
     """Build a HER replay buffer for goal-conditioned DDPG (see the module notes).
@@ -234,6 +300,8 @@ def make_her_buffer(
         reward_key: Reward key rewritten for relabelled rows. Defaults to ``("next", "reward")``.
         end_key: Episode-end key. Defaults to ``("next", "done")``.
         device: Storage device (``None``: CPU).
+        n_steps: Length of the sampled returns (see :class:`EpisodeHERReplayBuffer`). Defaults to 1.
+        gamma: Discount of the n-step returns (needed when ``n_steps > 1``).
         **kwargs: Forwarded to :class:`EpisodeHERReplayBuffer` (``sampler``, ``prefetch``, ...).
 
     Returns:
@@ -296,6 +364,8 @@ def make_her_buffer(
         end_key=end_key,
         storage=store,
         batch_size=batch_size,
+        n_steps=n_steps,
+        gamma=gamma,
         **kwargs,
     )
 

@@ -358,3 +358,72 @@ def test_writer_validation():
         writer.extend(TensorDict({"x": torch.zeros(3)}, [3]))
     with pytest.raises(ValueError, match="does not fit"):
         writer.extend(_env_stream(0, 11, [11], 0))
+
+
+def _line_episodes(lengths, capacity=100):
+    """Episodes whose achieved goal walks along x, one unit per step, stored back to back."""
+    rb = make_her_buffer(sparse_goal_reward, capacity=capacity, batch_size=64, her_ratio=0.5, n_steps=3, gamma=0.9)
+    for e, T in enumerate(lengths):
+        ag = torch.zeros(T + 1, 2)
+        ag[:, 0] = torch.arange(T + 1) * 1.0
+        ag[:, 1] = 100.0 * e  # episodes far apart: a goal from another episode would show
+        rb.extend(TensorDict({
+            "observation": ag[:-1].clone(), "desired_goal": torch.full((T, 2), -50.0), "achieved_goal": ag[:-1],
+            "action": torch.zeros(T, 1),
+            "next": {"observation": ag[1:].clone(), "desired_goal": torch.full((T, 2), -50.0), "achieved_goal": ag[1:],
+                     "reward": -torch.ones(T, 1), "done": (torch.arange(T) == T - 1).unsqueeze(-1),
+                     "terminated": torch.zeros(T, 1, dtype=torch.bool),
+                     "truncated": (torch.arange(T) == T - 1).unsqueeze(-1)}}, [T]))
+    return rb
+
+
+def test_n_step_returns_match_brute_force():
+    torch.manual_seed(0)
+    lengths = (7, 5, 2)
+    rb = _line_episodes(lengths)
+    stored = rb.storage[:]
+    ends = np.cumsum(lengths) - 1
+    for _ in range(5):
+        batch, info = rb.sample(return_info=True)
+        for row, t in enumerate(info["index"].tolist()):
+            end = int(ends[np.searchsorted(ends, t)])
+            m = min(3, end - t + 1)
+            goal = batch["desired_goal"][row]
+            expect = sum(0.9 ** k * float(sparse_goal_reward(stored["next", "achieved_goal"][t + k], goal))
+                         for k in range(m))
+            assert int(batch["steps_to_next_obs"][row]) == m
+            assert float(batch["next", "reward"][row]) == pytest.approx(expect, abs=1e-6)
+            assert torch.equal(batch["next", "observation"][row], stored["next", "observation"][t + m - 1])
+            assert torch.equal(batch["next", "desired_goal"][row], goal)  # the relabelled goal is kept
+            assert bool(batch["next", "done"][row]) == (t + m - 1 == end)
+            assert torch.equal(batch["observation"][row], stored["observation"][t])  # the start is untouched
+
+
+def test_n_step_one_is_plain_her_and_needs_gamma():
+    torch.manual_seed(0)
+    rb = _line_episodes((6,))
+    rb.n_steps = 1
+    assert "steps_to_next_obs" not in rb.sample().keys()
+    with pytest.raises(ValueError, match="gamma"):
+        make_her_buffer(sparse_goal_reward, capacity=10, batch_size=2, n_steps=2)
+    with pytest.raises(ValueError, match="n_steps"):
+        make_her_buffer(sparse_goal_reward, capacity=10, batch_size=2, n_steps=0, gamma=0.9)
+
+
+def test_n_step_target_discounts_the_bootstrap():
+    """The loss bootstraps n-step rows with gamma ** steps_to_next_obs (TorchRL's TD(0) reads the key)."""
+    from tbc.modules import make_ddpg_actor_critic
+    from tbc.objectives import DDPGBCLoss
+
+    torch.manual_seed(0)
+    ac = make_ddpg_actor_critic(obs_dim=2, goal_dim=2, action_dim=1, hidden=(8,))
+    loss = DDPGBCLoss(ac.actor, ac.critic, gamma=0.9, target_clip=None)
+    B = 4
+    batch = TensorDict({"observation": torch.randn(B, 2), "desired_goal": torch.randn(B, 2), "action": torch.zeros(B, 1),
+                        "next": {"observation": torch.randn(B, 2), "desired_goal": torch.randn(B, 2),
+                                 "reward": torch.zeros(B, 1), "done": torch.zeros(B, 1, dtype=torch.bool),
+                                 "terminated": torch.zeros(B, 1, dtype=torch.bool)}}, [B])
+    one = loss.value_estimator.value_estimate(batch.clone(), target_params=loss._cached_target_params)
+    batch["steps_to_next_obs"] = torch.full((B, 1), 3)
+    three = loss.value_estimator.value_estimate(batch.clone(), target_params=loss._cached_target_params)
+    torch.testing.assert_close(three, one * 0.9 ** 2)

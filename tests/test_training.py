@@ -30,6 +30,8 @@ def test_config_validation():
         DDPGConfig("tbc/FetchPush-v0", gamma=1.0)
     with pytest.raises(ValueError, match="bc_schedule"):
         DDPGConfig("tbc/FetchPush-v0", bc_schedule="cosine")
+    with pytest.raises(ValueError, match="n_steps must be >= 1"):
+        DDPGConfig("tbc/FetchPush-v0", n_steps=0)
 
 
 def test_tiny_run_writes_outputs(tmp_path):
@@ -140,7 +142,7 @@ def test_tbc_levers_demos_pretrain_guide(tmp_path):
     ae.fit_scalers(torch.randn(32, 28), torch.randn(32, 28))
     guide = build_translator(env_id, env_id, ae).run
     cfg = {**TINY, "total_frames": 200, "checkpoint_every": 0, "demo_batch_size": 8, "pretrain_updates": 3,
-           "guide_cycles": 1, "bc_schedule": "linear", "bc_final": 0.0, "bc_steps": 8}
+           "guide_cycles": 1, "bc_schedule": "linear", "bc_final": 0.0, "bc_steps": 8, "n_steps": 3}
     res = train_ddpg(cfg, tmp_path, demo_buffer=make_demo_buffer(demos, batch_size=8), demo_frames=demos.student_steps,
                      guide=guide, progress=False)
     assert res.frames == 200  # the guided episode's 50 steps count against the budget

@@ -52,6 +52,8 @@ class DDPGConfig:
             with a target update every ``updates_per_cycle`` updates).
         guide_cycles: For this many first cycles, one extra episode per cycle is driven by the translated
             teacher (``guide`` argument of :func:`~tbc.training.train_ddpg`); its steps count as frames.
+        n_steps: Length of the HER-relabelled returns of the agent buffer's samples (1: one-step TD, as
+            HER baselines; see :class:`tbc.replay.EpisodeHERReplayBuffer`); demo rows stay one-step.
         fused_adam: Use ``torch.optim.Adam(fused=True)`` (one kernel per step over all parameters):
             1.2x faster updates measured on this CPU (``benchmarks/results/update_cost_update.json``), other
             rounding than the default Adam, so runs differ from unfused ones bit for bit. Off by default so
@@ -110,6 +112,7 @@ class DDPGConfig:
     pretrain_actor: str = "ddpg_bc"
     guide_cycles: int = 0
     fused_adam: bool = False
+    n_steps: int = 1
     make_kwargs: dict[str, Any] = field(default_factory=dict)
     device: str = "auto"
     collector: str = "single"
@@ -147,7 +150,7 @@ class DDPGConfig:
             if getattr(self, name) < 0:
                 raise ValueError(f"DDPGConfig.{name} must be >= 0, got {getattr(self, name)!r}")
         positive = ("total_frames", "episodes_per_cycle", "updates_per_cycle", "batch_size", "buffer_size",
-                    "eval_every", "eval_episodes", "bc_steps")
+                    "eval_every", "eval_episodes", "bc_steps", "n_steps")
         for name in positive:
             if getattr(self, name) < 1:
                 raise ValueError(f"DDPGConfig.{name} must be >= 1, got {getattr(self, name)!r}")

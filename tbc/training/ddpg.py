@@ -108,7 +108,7 @@ def _build(cfg: DDPGConfig, env, device: torch.device | None = None):
     ac.actor.to(device)  # the learner's networks (and their shared normalisers) live on the learner device
     ac.critic.to(device)
     buffer = make_her_buffer(env.reward_fn, cfg.buffer_size, cfg.batch_size, her_ratio=cfg.her_ratio,
-                             device=device)
+                             device=device, n_steps=cfg.n_steps, gamma=cfg.gamma)
     schedule = BCWeightSchedule(cfg.bc_coef, cfg.bc_final if cfg.bc_schedule != "constant" else cfg.bc_coef,
                                 kind=cfg.bc_schedule, num_steps=cfg.bc_steps) if cfg.bc_schedule != "exponential" \
         else BCWeightSchedule(cfg.bc_coef, cfg.bc_final, kind="exponential", num_steps=cfg.bc_steps)
@@ -308,8 +308,10 @@ def train_ddpg(
             stats = None
             for _ in range(cfg.updates_per_cycle):
                 if cfg.demo_batch_size:  # the demo buffer may sit on another device than the learner
-                    sample = torch.cat([sample_with_demos(buffer, demo_buffer, cfg.batch_size, 0),
-                                        sample_with_demos(buffer, demo_buffer, 0, cfg.demo_batch_size).to(device)], 0)
+                    demo_rows = sample_with_demos(buffer, demo_buffer, 0, cfg.demo_batch_size).to(device)
+                    if cfg.n_steps > 1 and buffer.steps_key not in demo_rows.keys(True):  # demos stay one-step
+                        demo_rows.set(buffer.steps_key, torch.ones(*demo_rows.shape, 1, dtype=torch.long, device=device))
+                    sample = torch.cat([sample_with_demos(buffer, demo_buffer, cfg.batch_size, 0), demo_rows], 0)
                 else:
                     sample = buffer.sample()
                 stats = _update(loss, optim_actor, optim_critic, sample)
