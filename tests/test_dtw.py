@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import itertools
-import time
 
 import numpy as np
 import pytest
@@ -213,19 +212,15 @@ def test_parallel_batch_keeps_torch_thread_count():
         torch.set_num_threads(before)
 
 
-def test_batch_speed_5000_pairs():
+def test_batch_of_5000_pairs():
+    """The issue's batch size runs through (its speed is measured in benchmarks/dtw_realign.py, not here)."""
     rng = np.random.default_rng(6)
     za = [rng.normal(size=(50, 15)) for _ in range(5000)]
     zb = [rng.normal(size=(50, 15)) for _ in range(5000)]
-    dtw_batch(za[:2], zb[:2])  # warm-up (loads the cached machine code)
-    best = np.inf
-    for _ in range(3):
-        t0 = time.perf_counter()
-        paths = dtw_batch(za, zb)
-        best = min(best, time.perf_counter() - t0)
-    print(f"dtw_batch 5000 x (50x50, d=15): {best * 1e3:.1f} ms")
+    paths = dtw_batch(za, zb)
     assert len(paths) == 5000
-    assert best < 1.5  # ~0.08 s measured on a shared 2-core machine; generous bound against noise
+    for k in (0, 2499, 4999):
+        _check_path(paths[k], 50, 50)
 
 
 # ----------------------------------------------------------------------------------------------------

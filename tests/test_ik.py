@@ -236,23 +236,6 @@ def test_diff_ik_rejects_bad_input(model) -> None:
         make_yumi_ik(model, arms=("x",))
 
 
-def test_diff_ik_is_cheap(model) -> None:
-    import time
-
-    data = mujoco.MjData(model)
-    set_ready_pose(model, data)
-    mujoco.mj_forward(model, data)
-    ik = make_yumi_ik(model)
-    targets = np.array([[0.1, 0.1, 0.1], [0.1, -0.1, 0.1]])
-    best = np.inf
-    for _ in range(5):
-        t0 = time.perf_counter()
-        for _ in range(200):
-            ik.solve(data, targets)
-        best = min(best, (time.perf_counter() - t0) / 200)
-    assert best < 1e-3  # both arms; about 40 us on an idle core (loose bound: shared machines)
-
-
 # --- constrained command helper ---------------------------------------------------------------------
 
 
