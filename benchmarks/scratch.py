@@ -5,6 +5,7 @@ evaluated every ``--eval-every`` steps on ``--eval-episodes`` fixed seeds (succe
 ``--merge-only`` rebuilds the result file from whatever runs exist (unfinished runs are flagged).
 
 Usage: python benchmarks/scratch.py --env tbc/FetchPush-v0 --seeds 0 1 2 --frames 200000 --jobs 2
+       [--set polyak=0.8 --variant pol80]   (an ablation: runs in ``runs/scratch_pol80/``)
 Writes ``benchmarks/results/scratch.json`` (curves ``scratch/<env>/seed<k>``) and ``scratch.png``.
 """
 
@@ -20,20 +21,25 @@ from pathlib import Path
 import numpy as np
 from _common import RESULTS, reached, run_minutes_per_100k, steps_to, write_result
 
-from tbc.cli import success_level
+from tbc.cli import parse_overrides, success_level
 
 RUNS = Path(__file__).resolve().parent.parent / "runs" / "scratch"
 
 
-def run_one(args: tuple[str, int, int, dict, float | None]) -> str:
-    env_id, seed, frames, overrides, stop_at = args
+def _runs(variant: str | None) -> Path:
+    """Where the runs of a variant live: ``runs/scratch`` for the defaults, ``runs/scratch_<variant>`` else."""
+    return RUNS if variant is None else RUNS.with_name(f"scratch_{variant}")
+
+
+def run_one(args: tuple[str, int, int, dict, float | None, str | None]) -> str:
+    env_id, seed, frames, overrides, stop_at, variant = args
     import tbc
 
     tbc.limit_threads(1)
     from tbc.training import DDPGConfig, train_ddpg
 
     cfg = DDPGConfig.from_dict({"env_id": env_id, "seed": seed, "total_frames": frames, **overrides})
-    out = RUNS / env_id.replace("/", "_") / f"seed{seed}"
+    out = _runs(variant) / env_id.replace("/", "_") / f"seed{seed}"
     if stop_at is not None and reached(out, stop_at):
         return str(out)  # already reached the level it was to stop at
     train_ddpg(cfg, out, progress=False, stop_at_success=stop_at)
@@ -41,32 +47,40 @@ def run_one(args: tuple[str, int, int, dict, float | None]) -> str:
 
 
 def merge(env_ids: list[str]) -> None:
+    """Rebuild the result file from every run on disk, of the defaults and of every ``--variant``."""
     curves, metrics, seeds, unfinished = {}, {}, set(), []
-    for env_id in env_ids:
-        per_seed = []
-        for run in sorted((RUNS / env_id.replace("/", "_")).glob("seed*")):
-            f = run / "curve.json"
-            if not f.exists():
+    variants = [None] + sorted(p.name.removeprefix("scratch_") for p in RUNS.parent.glob("scratch_*") if p.is_dir())
+    for variant in variants:
+        kind = "scratch" if variant is None else f"scratch_{variant}"
+        for env_id in env_ids:
+            per_seed = []
+            for run in sorted((_runs(variant) / env_id.replace("/", "_")).glob("seed*")):
+                f = run / "curve.json"
+                if not f.exists():
+                    continue
+                data = json.loads(f.read_text())
+                seed = int(run.name[4:])
+                seeds.add(seed)
+                curves[f"{kind}/{env_id}/seed{seed}"] = data["curve"]
+                per_seed.append(data)
+                name = env_id if variant is None else f"{kind}/{env_id}"  # default names unchanged
+                if not data.get("finished"):
+                    unfinished.append(f"{name}/seed{seed}")
+                t = data["timings"]
+                if data["frames"]:
+                    metrics[f"minutes_per_100k/{name}/seed{seed}"] = run_minutes_per_100k(data)
+                    metrics[f"update_share/{name}/seed{seed}"] = round(t["update"] / max(sum(t.values()), 1e-9), 3)
+            if not per_seed:
                 continue
-            data = json.loads(f.read_text())
-            seed = int(run.name[4:])
-            seeds.add(seed)
-            curves[f"scratch/{env_id}/seed{seed}"] = data["curve"]
-            per_seed.append(data)
-            if not data.get("finished"):
-                unfinished.append(f"{env_id}/seed{seed}")
-            t = data["timings"]
-            if data["frames"]:
-                metrics[f"minutes_per_100k/{env_id}/seed{seed}"] = run_minutes_per_100k(data)
-                metrics[f"update_share/{env_id}/seed{seed}"] = round(t["update"] / max(sum(t.values()), 1e-9), 3)
-        for level in (0.5, 0.8, 0.9):
-            hits = [steps_to(d["curve"], level) for d in per_seed]
-            found = [h for h in hits if h is not None]
-            if found and len(found) == len(hits):
-                metrics[f"steps_to_{level}/{env_id}/median"] = float(np.median(found))
-        finals = [d["curve"][-1][1] for d in per_seed if d["curve"]]
-        if finals:
-            metrics[f"final_success/{env_id}/median"] = float(np.median(finals))
+            name = env_id if variant is None else f"{kind}/{env_id}"
+            for level in (0.5, 0.8, 0.9):
+                hits = [steps_to(d["curve"], level) for d in per_seed]
+                found = [h for h in hits if h is not None]
+                if found and len(found) == len(hits):
+                    metrics[f"steps_to_{level}/{name}/median"] = float(np.median(found))
+            finals = [d["curve"][-1][1] for d in per_seed if d["curve"]]
+            if finals:
+                metrics[f"final_success/{name}/median"] = float(np.median(finals))
     write_result("scratch", seeds=sorted(seeds), metrics=metrics, curves=curves, extra={"unfinished": unfinished})
     _plot(curves, RESULTS / "scratch.png")
 
@@ -81,7 +95,7 @@ def _plot(curves: dict, path: Path) -> None:
     for label, curve in sorted(curves.items()):
         if curve:
             x, y = zip(*curve, strict=True)
-            ax.plot(x, y, label=label.removeprefix("scratch/"))
+            ax.plot(x, y, label=label.removeprefix("scratch/"), ls="-" if label.startswith("scratch/") else "--")
     ax.set_xlabel("env steps")
     ax.set_ylabel("success (100 fixed episodes)")
     ax.set_ylim(-0.02, 1.02)
@@ -101,11 +115,19 @@ def main() -> None:
     parser.add_argument("--set", nargs="*", default=[], help="config overrides key=json-value")
     parser.add_argument("--stop-at", type=success_level, default=None, metavar="SUCCESS",
                         help="stop each run after its first evaluation at or above SUCCESS (resumable)")
+    parser.add_argument("--variant", default=None,
+                        help="name of a --set ablation: its runs go to runs/scratch_<variant>/, its curves are "
+                             "labelled scratch_<variant>/<env>/seed<k> (needs --set)")
     parser.add_argument("--merge-only", action="store_true")
     args = parser.parse_args()
-    overrides = {k: json.loads(v) for k, v in (s.split("=", 1) for s in args.set)}
+    try:
+        overrides = parse_overrides(args.set)
+    except ValueError as err:
+        parser.error(str(err))
+    if args.variant is not None and (not args.variant.isidentifier() or not overrides):
+        parser.error(f"--variant must be a plain name and comes with --set overrides, got {args.variant!r}")
     if not args.merge_only:
-        jobs = [(e, s, args.frames, overrides, args.stop_at) for e in args.env for s in args.seeds]
+        jobs = [(e, s, args.frames, overrides, args.stop_at, args.variant) for e in args.env for s in args.seeds]
         signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))  # so that the pool's workers stop too
         with mp.get_context("spawn").Pool(args.jobs) as pool:
             for out in pool.imap_unordered(run_one, jobs):
