@@ -58,6 +58,8 @@ def main(argv: list[str] | None = None) -> dict:
         parser.error(f"--episodes must be >= 1, got {args.episodes}")
     if args.seed < 0:
         parser.error(f"--seed must be >= 0, got {args.seed}")
+    if args.filmstrip is not None:  # before MuJoCo is imported: it picks its GL backend then
+        os.environ.setdefault("MUJOCO_GL", "osmesa")
     tbc.limit_threads(1)
     from tbc.training import evaluate_policy, load_policy
 
@@ -70,14 +72,13 @@ def main(argv: list[str] | None = None) -> dict:
     summary = {"run": str(args.run), "env_id": env_id, "trained_frames": policy.tbc_frames,
                "episodes": args.episodes, "seed": args.seed, **metrics}
     print(f"{env_id}: success {metrics['success']:.3f} over {args.episodes} episodes (seeds {args.seed}+), "
-          f"final object-goal distance {metrics['final_distance']:.3f} m, after {policy.tbc_frames} training steps")
+          f"final object-goal distance {metrics['final_distance']:.3f} m, after {policy.tbc_frames} online training steps")
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         tmp = args.out.with_name(args.out.name + ".tmp")
         tmp.write_text(json.dumps(summary, indent=2))
         os.replace(tmp, args.out)
     if args.filmstrip is not None:
-        os.environ.setdefault("MUJOCO_GL", "osmesa")
         args.filmstrip.parent.mkdir(parents=True, exist_ok=True)
         _filmstrip(policy, env_id, args.seed, args.filmstrip)
         print(f"first episode rendered to {args.filmstrip}")
