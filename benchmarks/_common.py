@@ -41,6 +41,14 @@ def write_result(name: str, *, seeds: list[int], metrics: dict[str, float], curv
     return path
 
 
+def seed_runs(folder: Path):
+    """``(seed, run folder, curve.json contents)`` of every ``seed<k>`` run in ``folder`` that has a curve."""
+    for run in sorted(Path(folder).glob("seed*")):
+        f = run / "curve.json"
+        if f.exists():
+            yield int(run.name[4:]), run, json.loads(f.read_text())
+
+
 def steps_to(curve: list[list[float]], level: float) -> float | None:
     """Env steps of the first evaluation at or above ``level`` (``None`` if never reached)."""
     return next((x for x, y in curve if y >= level), None)

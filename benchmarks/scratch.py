@@ -12,14 +12,13 @@ Writes ``benchmarks/results/scratch.json`` (curves ``scratch/<env>/seed<k>``) an
 from __future__ import annotations
 
 import argparse
-import json
 import multiprocessing as mp
 import signal
 import sys
 from pathlib import Path
 
 import numpy as np
-from _common import RESULTS, reached, run_minutes_per_100k, steps_to, write_result
+from _common import RESULTS, reached, run_minutes_per_100k, seed_runs, steps_to, write_result
 
 from tbc.cli import parse_overrides, success_level
 
@@ -54,12 +53,7 @@ def merge(env_ids: list[str]) -> None:
         kind = "scratch" if variant is None else f"scratch_{variant}"
         for env_id in env_ids:
             per_seed = []
-            for run in sorted((_runs(variant) / env_id.replace("/", "_")).glob("seed*")):
-                f = run / "curve.json"
-                if not f.exists():
-                    continue
-                data = json.loads(f.read_text())
-                seed = int(run.name[4:])
+            for seed, _, data in seed_runs(_runs(variant) / env_id.replace("/", "_")):
                 seeds.add(seed)
                 curves[f"{kind}/{env_id}/seed{seed}"] = data["curve"]
                 per_seed.append(data)

@@ -25,7 +25,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from _common import RESULTS, reached, run_minutes_per_100k, steps_to, write_result
+from _common import RESULTS, reached, run_minutes_per_100k, seed_runs, steps_to, write_result
 
 from tbc.cli import parse_overrides, success_level
 
@@ -102,12 +102,7 @@ def merge(teacher: str, student: str, tasks: list[str]) -> dict:
             kind_dirs.update({p.name: p for p in sorted(RUNS.glob(f"*_to_{student.lower()}/{task}/scratch"))[:1]})
         per_kind: dict[str, list] = {kind: [] for kind in kind_dirs}
         for kind in per_kind:
-            for run in sorted(kind_dirs[kind].glob("seed*")):
-                f = run / "curve.json"
-                if not f.exists():
-                    continue
-                data = json.loads(f.read_text())
-                seed = int(run.name[4:])
+            for seed, run, data in seed_runs(kind_dirs[kind]):
                 seeds.add(seed)
                 label = f"{kind}/{env_id}/seed{seed}"
                 curves[label] = data["curve"]
