@@ -38,11 +38,15 @@ from tensordict.utils import NestedKey, unravel_key
 from torchrl.data import HERReplayBuffer, LazyMemmapStorage, LazyTensorStorage
 from torchrl.data.replay_buffers.her import HindsightStrategy
 
+from tbc.replay_priority import GoalMotionPriority, ProportionalSampler
+
 __all__ = [
     "sparse_goal_reward",
     "from_compute_reward",
     "GoalRewardFn",
     "EpisodeHERReplayBuffer",
+    "GoalMotionPriority",
+    "ProportionalSampler",
     "make_her_buffer",
     "EpisodeWriter",
     "sample_with_demos",
@@ -170,6 +174,9 @@ class EpisodeHERReplayBuffer(HERReplayBuffer):
         n_steps: Length of the sampled returns; 1 (default) is plain one-step HER.
         gamma: Discount of the n-step returns; required when ``n_steps > 1``.
         steps_key: Where the number of steps to the next observation goes.
+        priority_fn: Maps the rows written by each :meth:`extend` (whole episodes) to their priorities,
+            e.g. :class:`~tbc.replay_priority.GoalMotionPriority`; needs a
+            :class:`~tbc.replay_priority.ProportionalSampler` as ``sampler``. ``None`` (default): the sampler's own priorities, if any.
         **kwargs: Those of :class:`~torchrl.data.HERReplayBuffer`.
 
     Example:
@@ -188,13 +195,29 @@ class EpisodeHERReplayBuffer(HERReplayBuffer):
     """
 
     def __init__(self, reward_fn: Callable[[TensorDictBase], torch.Tensor], *, n_steps: int = 1,
-                 gamma: float | None = None, steps_key: NestedKey = "steps_to_next_obs", **kwargs: Any) -> None:
+                 gamma: float | None = None, steps_key: NestedKey = "steps_to_next_obs",
+                 priority_fn: Callable[[TensorDictBase], torch.Tensor] | None = None, **kwargs: Any) -> None:
         if isinstance(n_steps, bool) or not isinstance(n_steps, int) or n_steps < 1:
             raise ValueError(f"n_steps must be a positive int, got {n_steps!r}")
         if n_steps > 1 and (gamma is None or isinstance(gamma, bool) or not 0 < float(gamma) <= 1):
             raise ValueError(f"n_steps > 1 needs the discount gamma in (0, 1], got {gamma!r}")
+        if priority_fn is not None:
+            if not callable(priority_fn):
+                raise TypeError(f"priority_fn must be callable, got {type(priority_fn).__name__}")
+            if not isinstance(kwargs.get("sampler"), ProportionalSampler):
+                raise ValueError(f"priority_fn needs sampler=ProportionalSampler(...), got {kwargs.get('sampler')!r}")
         super().__init__(reward_fn, **kwargs)
         self.n_steps, self.gamma, self.steps_key = n_steps, None if gamma is None else float(gamma), steps_key
+        self.priority_fn = priority_fn
+
+    def extend(self, tensordicts: TensorDictBase, *, update_priority: bool | None = None) -> torch.Tensor:
+        """Write whole episodes; with a ``priority_fn`` their rows get its priorities."""
+        if self.priority_fn is None:
+            return super().extend(tensordicts, update_priority=update_priority)
+        priority = self.priority_fn(tensordicts)
+        index = super().extend(tensordicts, update_priority=False)
+        self.update_priority(index, priority)
+        return index
 
     def _sample(self, batch_size: int) -> tuple[Any, dict]:
         data, info = super()._sample(batch_size)  # HER-relabelled one-step transitions
@@ -280,6 +303,8 @@ def make_her_buffer(
     device: torch.device | str | None = None,
     n_steps: int = 1,
     gamma: float | None = None,
+    priority: Literal["uniform", "goal_motion"] = "uniform",
+    motion_clip: float = 0.1,
     **kwargs: Any,
 ) -> EpisodeHERReplayBuffer:
     """Build a HER replay buffer for goal-conditioned DDPG (see the module notes).
@@ -302,14 +327,19 @@ def make_her_buffer(
         device: Storage device (``None``: CPU).
         n_steps: Length of the sampled returns (see :class:`EpisodeHERReplayBuffer`). Defaults to 1.
         gamma: Discount of the n-step returns (needed when ``n_steps > 1``).
+        priority: ``"uniform"`` (default, HER baselines) or ``"goal_motion"``: episodes drawn in proportion
+            to :class:`~tbc.replay_priority.GoalMotionPriority` through a
+            :class:`~tbc.replay_priority.ProportionalSampler` (no importance weights: the bias towards
+            episodes that moved the object is the point).
+        motion_clip: ``clip`` of the goal-motion priority (m). Defaults to 0.1.
         **kwargs: Forwarded to :class:`EpisodeHERReplayBuffer` (``sampler``, ``prefetch``, ...).
 
     Returns:
         An :class:`EpisodeHERReplayBuffer`. Write collector data through :class:`EpisodeWriter`.
 
     Raises:
-        ValueError: On a bad ``capacity``, ``batch_size``, ``her_ratio``, ``strategy`` or
-            ``storage``, or ``scratch_dir`` without ``storage="memmap"``.
+        ValueError: On a bad ``capacity``, ``batch_size``, ``her_ratio``, ``strategy``, ``storage``,
+            ``priority`` or ``motion_clip``, or ``scratch_dir`` without ``storage="memmap"``.
         TypeError: If ``reward_fn`` is not callable.
 
     Example:
@@ -350,6 +380,19 @@ def make_her_buffer(
         )
     else:
         raise ValueError(f"storage must be 'lazy' or 'memmap', got {storage!r}")
+    if priority == "goal_motion":
+        if "sampler" in kwargs:
+            raise ValueError("priority='goal_motion' brings its own sampler; do not pass sampler")
+        kwargs["sampler"] = ProportionalSampler(capacity)
+        ag = unravel_key(achieved_goal_key)
+        prev = ag[1:] if isinstance(ag, tuple) and ag[0] == "next" else None
+        if not prev:
+            raise ValueError("priority='goal_motion' needs a ('next', ...) achieved_goal_key, "
+                             f"got {achieved_goal_key!r}")
+        kwargs["priority_fn"] = GoalMotionPriority(motion_clip, achieved_goal_key=ag, done_key=end_key,
+                                                   prev_achieved_goal_key=prev[0] if len(prev) == 1 else prev)
+    elif priority != "uniform":
+        raise ValueError(f"priority must be 'uniform' or 'goal_motion', got {priority!r}")
     from tbc.envs.factory import GoalReward
 
     if not isinstance(reward_fn, (GoalRewardFn, GoalReward)):  # both already read a TensorDict

@@ -32,6 +32,10 @@ def test_config_validation():
         DDPGConfig("tbc/FetchPush-v0", bc_schedule="cosine")
     with pytest.raises(ValueError, match="n_steps must be >= 1"):
         DDPGConfig("tbc/FetchPush-v0", n_steps=0)
+    with pytest.raises(ValueError, match="replay_priority"):
+        DDPGConfig("tbc/FetchPush-v0", replay_priority="td_error")
+    with pytest.raises(ValueError, match="motion_clip"):
+        DDPGConfig("tbc/FetchPush-v0", motion_clip=0.0)
 
 
 def test_tiny_run_writes_outputs(tmp_path):
@@ -58,9 +62,10 @@ def test_multiasync_collector_trains(tmp_path):
     assert res.timings["update"] > 0
 
 
-@pytest.mark.parametrize("fused", [False, True], ids=["adam", "fused_adam"])
-def test_resume_after_sigkill_is_exact(tmp_path, fused):
-    cfg = {**TINY, "fused_adam": fused}
+@pytest.mark.parametrize(("fused", "priority"), [(False, "uniform"), (True, "uniform"), (False, "goal_motion")],
+                         ids=["adam", "fused_adam", "goal_motion_replay"])
+def test_resume_after_sigkill_is_exact(tmp_path, fused, priority):
+    cfg = {**TINY, "fused_adam": fused, "replay_priority": priority}
     train_ddpg(cfg, tmp_path / "ref", progress=False)
     killed = tmp_path / "killed"
     code = f"from tbc.training import train_ddpg; train_ddpg({cfg!r}, {str(killed)!r}, progress=False)"

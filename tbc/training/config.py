@@ -54,6 +54,10 @@ class DDPGConfig:
             teacher (``guide`` argument of :func:`~tbc.training.train_ddpg`); its steps count as frames.
         n_steps: Length of the HER-relabelled returns of the agent buffer's samples (1: one-step TD, as
             HER baselines; see :class:`tbc.replay.EpisodeHERReplayBuffer`); demo rows stay one-step.
+        replay_priority: How the agent buffer draws episodes: ``"uniform"`` (HER baselines) or
+            ``"goal_motion"`` (in proportion to how far the achieved goal travelled, see
+            :class:`tbc.replay_priority.GoalMotionPriority`).
+        motion_clip: Path length (m) beyond which ``"goal_motion"`` favours an episode no more.
         fused_adam: Use ``torch.optim.Adam(fused=True)`` (one kernel per step over all parameters):
             1.2x faster updates measured on this CPU (``benchmarks/results/update_cost_update.json``), other
             rounding than the default Adam, so runs differ from unfused ones bit for bit. Off by default so
@@ -113,6 +117,8 @@ class DDPGConfig:
     guide_cycles: int = 0
     fused_adam: bool = False
     n_steps: int = 1
+    replay_priority: str = "uniform"
+    motion_clip: float = 0.1
     make_kwargs: dict[str, Any] = field(default_factory=dict)
     device: str = "auto"
     collector: str = "single"
@@ -166,6 +172,10 @@ class DDPGConfig:
             raise ValueError(f"DDPGConfig.batch_size ({self.batch_size}) must not exceed buffer_size ({self.buffer_size})")
         if self.pretrain_actor not in ("ddpg_bc", "bc"):
             raise ValueError(f"DDPGConfig.pretrain_actor must be 'ddpg_bc' or 'bc', got {self.pretrain_actor!r}")
+        if self.replay_priority not in ("uniform", "goal_motion"):
+            raise ValueError(f"DDPGConfig.replay_priority must be 'uniform' or 'goal_motion', got {self.replay_priority!r}")
+        if not (math.isfinite(self.motion_clip) and self.motion_clip > 0):
+            raise ValueError(f"DDPGConfig.motion_clip must be a finite number > 0, got {self.motion_clip!r}")
         if self.bc_schedule not in ("constant", "linear", "exponential"):
             raise ValueError(f"DDPGConfig.bc_schedule must be 'constant', 'linear' or 'exponential', got {self.bc_schedule!r}")
         if not _DEVICE.fullmatch(self.device):
