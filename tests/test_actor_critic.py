@@ -89,3 +89,43 @@ def test_builder_validation(kwargs):
     args = {"obs_dim": 3, "goal_dim": 2, "action_dim": 1, **kwargs}
     with pytest.raises(ValueError):
         make_ddpg_actor_critic(**args)
+
+
+def _rollout(module, n_envs=400, horizon=50, episodes=2):
+    """Noise added to zero actions over ``episodes`` episodes of ``horizon`` steps: ``[episodes, T, envs, 2]``."""
+    out = torch.zeros(episodes, horizon, n_envs, 2)
+    for e in range(episodes):
+        for t in range(horizon):
+            td = TensorDict({"action": torch.zeros(n_envs, 2),
+                             "step_count": torch.full((n_envs, 1), t, dtype=torch.int64)}, [n_envs])
+            out[e, t] = module(td)["action"]
+    return out
+
+
+def _lag1(x):
+    return float(((x[:, 1:] * x[:, :-1]).mean() / (x * x).mean()))
+
+
+def test_coloured_noise_is_correlated_in_time_and_redrawn_per_episode():
+    torch.manual_seed(0)
+    white = _rollout(GaussianEpsilonRandomModule(sigma=0.3, random_eps=0.0))
+    red = _rollout(GaussianEpsilonRandomModule(sigma=0.3, random_eps=0.0, beta=2.0, horizon=50))
+    pink = _rollout(GaussianEpsilonRandomModule(sigma=0.3, random_eps=0.0, beta=1.0, horizon=50))
+    assert abs(_lag1(white)) < 0.03
+    assert _lag1(pink) > 0.3 and _lag1(red) > _lag1(pink) + 0.2
+    for noise in (white, red, pink):  # the same scale per step: std sigma (before the rare clip at 1)
+        assert abs(float(noise.std()) - 0.3) < 0.02
+    # a new episode (step 0) draws new sequences: episode 2 is not episode 1 again
+    assert float((red[0] - red[1]).abs().mean()) > 0.1
+
+
+def test_coloured_noise_needs_step_count_and_validates():
+    module = GaussianEpsilonRandomModule(beta=1.0)
+    with pytest.raises(ValueError, match="step_count"):
+        module(TensorDict({"action": torch.zeros(3, 2)}, [3]))
+    for kwargs in ({"beta": -1.0}, {"beta": float("inf")}, {"horizon": 1}):
+        with pytest.raises(ValueError):
+            GaussianEpsilonRandomModule(**kwargs)
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        td = TensorDict({"action": torch.zeros(3, 2)}, [3])
+        assert torch.equal(module(td)["action"], torch.zeros(3, 2))
