@@ -29,30 +29,27 @@ import tbc
 
 def _episodes(policy, env_id: str, seed: int, episodes: int) -> list[dict]:
     import gymnasium as gym
-    import torch
-    from tensordict import TensorDict
-    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    from tbc.training import episode_steps
 
     env = gym.make(env_id)
     threshold = float(env.unwrapped.distance_threshold)
     rows = []
-    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
-        for ep in range(episodes):
-            obs, _ = env.reset(seed=seed + ep)
-            goal, done, closest = obs["desired_goal"].copy(), False, np.inf
-            while not done:
-                td = TensorDict({k: torch.as_tensor(v).unsqueeze(0) for k, v in obs.items()}, [1])
-                obs, _, term, trunc, info = env.step(policy(td)["action"][0].numpy())
-                closest = min(closest, float(np.linalg.norm(obs["achieved_goal"] - goal)))
-                done = term or trunc
-            final = float(np.linalg.norm(obs["achieved_goal"] - goal))
-            if info["is_success"]:
-                kind = "success"
-            elif closest < threshold:
-                kind = "lost"
+    for ep in range(episodes):
+        closest, goal = np.inf, None
+        for t, obs, info in episode_steps(policy, env, seed + ep):  # noqa: B007 (the last info is read below)
+            if t == 0:
+                goal = obs["desired_goal"].copy()
             else:
-                kind = "near" if final < 2 * threshold else "far"
-            rows.append({"episode": ep, "kind": kind, "final_distance": final, "closest_distance": closest})
+                closest = min(closest, float(np.linalg.norm(obs["achieved_goal"] - goal)))
+        final = float(np.linalg.norm(obs["achieved_goal"] - goal))
+        if info["is_success"]:
+            kind = "success"
+        elif closest < threshold:
+            kind = "lost"
+        else:
+            kind = "near" if final < 2 * threshold else "far"
+        rows.append({"episode": ep, "kind": kind, "final_distance": final, "closest_distance": closest})
     env.close()
     return rows
 

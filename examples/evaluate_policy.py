@@ -24,20 +24,12 @@ def _filmstrip(policy, env_id: str, seed: int, path: Path, frames: int = 8) -> N
     """Render ``frames`` evenly spaced frames of one deterministic episode side by side into ``path``."""
     import gymnasium as gym
     import numpy as np
-    import torch
     from PIL import Image
-    from tensordict import TensorDict
-    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    from tbc.training import episode_steps
 
     env = gym.make(env_id, render_mode="rgb_array")
-    obs, _ = env.reset(seed=seed)
-    images, done = [env.render()], False
-    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
-        while not done:
-            td = TensorDict({k: torch.as_tensor(v).unsqueeze(0) for k, v in obs.items()}, [1])
-            obs, _, term, trunc, _ = env.step(policy(td)["action"][0].numpy())
-            images.append(env.render())
-            done = term or trunc
+    images = [env.render() for _ in episode_steps(policy, env, seed)]
     env.close()
     picks = np.linspace(0, len(images) - 1, frames).round().astype(int)
     tmp = path.with_name(path.name + ".tmp")
