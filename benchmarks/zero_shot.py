@@ -36,6 +36,8 @@ def main() -> None:
     parser.add_argument("--gain", type=float, default=None, help="tracking gain (default: the tracker's)")
     parser.add_argument("--anchor", action="store_true",
                         help="object-anchored translation (decoded grasp point relative to the teacher's object)")
+    parser.add_argument("--hold", action="store_true",
+                        help="the student keeps its targets while the teacher is in its 'hold' phase")
     parser.add_argument("--eval-seed", type=int, default=9_000_000,
                         help="first translated episode seed (9 000 000+: held out; 8 000 000+: tuning)")
     parser.add_argument("--teacher-start", type=float, nargs=2, default=None, metavar=("LOW", "HIGH"),
@@ -81,7 +83,7 @@ def main() -> None:
     metrics = {f"{pair}/twin_rejection_rate": round(twins.meta["rejection_rate"], 4)}
     for task in args.tasks:
         tr = build_translator(f"tbc/{args.teacher}{task}-v0", f"tbc/{args.student}{task}-v0", model, gain=args.gain,
-                              anchor=args.anchor)
+                              anchor=args.anchor, hold=args.hold)
         zs = tr.zero_shot(range(args.eval_seed, args.eval_seed + args.episodes))
         metrics[f"{pair}/{task.lower()}/success_last"] = zs["success"]
         metrics[f"{pair}/{task.lower()}/success_any"] = zs["success_any"]
@@ -90,7 +92,8 @@ def main() -> None:
     write_result(args.name, seeds=[args.seed], metrics=metrics,
                  extra={"twins": args.twins, "shared_space": json.loads(json.dumps(dataclasses.asdict(cfg), default=str)),
                         "tracking_gain": tr.tracker.gain, "teacher_kwargs": teacher_kwargs,
-                        "via_prob": args.via_prob, "model": str(model_path),
+                        "via_prob": args.via_prob, "model": str(model_path), "anchor": args.anchor,
+                        "hold": args.hold,
                         "history": json.loads(json.dumps(history, default=float)), "episodes": args.episodes})
 
 

@@ -45,6 +45,9 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--anchor", action="store_true",
                         help="object-anchored translation: the student aims at the teacher's real object plus the "
                              "decoded gripper-object offset (tbc.pipeline.Translator)")
+    parser.add_argument("--hold", action="store_true",
+                        help="the student keeps its targets while the teacher is in its 'hold' phase instead of "
+                             "following it as it backs off (tbc.pipeline.Translator)")
     args = parser.parse_args(argv)
     if args.via_prob is None:
         args.via_prob = 0.5 if args.task.startswith("Push") and "Hand" not in (args.teacher, args.student) else 0.0
@@ -87,15 +90,17 @@ def main(argv: list[str] | None = None) -> dict:
         model = fit_shared_space(twins, cfg, out_path=model_path).model
 
     print("[3/6] zero-shot transfer")
-    translator = build_translator(ids["target_teacher"], ids["target_student"], model, anchor=args.anchor)
+    translator = build_translator(ids["target_teacher"], ids["target_student"], model, anchor=args.anchor,
+                                  hold=args.hold)
     zs_path = out / "zero_shot.json"
     if zs_path.exists():
         zero_shot = json.loads(zs_path.read_text())
-        if zero_shot.get("anchor", False) != args.anchor:  # the demos of this folder came from the other one
-            parser.error(f"{out} was made with anchor={zero_shot.get('anchor', False)}; use another --out")
+        for name in ("anchor", "hold"):  # the demos of this folder came from another translation
+            if zero_shot.get(name, False) != getattr(args, name):
+                parser.error(f"{out} was made with {name}={zero_shot.get(name, False)}; use another --out")
     else:
         zero_shot = translator.zero_shot(range(2_000_000, 2_000_000 + p["zero_shot_episodes"]))
-        zero_shot["anchor"] = args.anchor
+        zero_shot["anchor"], zero_shot["hold"] = args.anchor, args.hold
         zs_path.write_text(json.dumps(zero_shot, indent=2))
     print(f"      zero-shot success {zero_shot['success']:.2f}")
 

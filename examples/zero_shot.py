@@ -25,6 +25,8 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--episodes", type=int, default=300)
     parser.add_argument("--seed", type=int, default=9_000_000)
     parser.add_argument("--gain", type=float, default=None)
+    parser.add_argument("--anchor", action="store_true", help="object-anchored translation (tbc.pipeline.Translator)")
+    parser.add_argument("--hold", action="store_true", help="keep the targets while the teacher holds")
     parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--quick", action="store_true", help="5 episodes")
     args = parser.parse_args(argv)
@@ -48,7 +50,7 @@ def main(argv: list[str] | None = None) -> dict:
         if model.layout and "robot_a" in model.layout:
             model.check_layout({"robot_a": REGISTRY[teacher_id].robot, "robot_b": REGISTRY[student_id].robot},
                                source=str(args.model))
-        tr = build_translator(teacher_id, student_id, model, gain=args.gain)
+        tr = build_translator(teacher_id, student_id, model, gain=args.gain, anchor=args.anchor, hold=args.hold)
     except (FileNotFoundError, ValueError) as err:
         parser.error(f"--model: {err}")
     n_a = tr.teacher_env.unwrapped.robot.observation_dim + 3

@@ -76,3 +76,48 @@ def test_object_anchored_translation_aims_at_the_teachers_object():
     with pytest.raises(ValueError, match="anchor needs the CrossDecode parts"):
         type(tr)(tr.teacher_env, tr.teacher, tr.student_env, tr.cross_decode, tr.tracker,
                  anchor=("nope", ("target_grasp_centre",)))
+
+
+def test_hold_keeps_the_targets_while_the_teacher_holds():
+    """With hold=True the tracker sees the last pre-hold targets for as long as the teacher is in 'hold'."""
+    torch.manual_seed(0)
+    ae = PairedAutoencoder(28, 36)
+    ae.fit_scalers(torch.randn(64, 28), torch.randn(64, 36))
+    tr = build_translator("tbc/FetchPush-v0", "tbc/YumiConstrainedPush-v0", ae, hold=True)
+    keys = tuple(tracker_parts("YumiConstrained"))
+    assert tr.hold == (("hold",), keys)
+    seen, tracker = [], tr.tracker
+
+    def logging_tracker(td):
+        seen.append((tr.teacher.phase(0), {k: td.get(k).clone() for k in keys}))
+        return tracker(td)
+
+    tr.tracker = logging_tracker
+    tr.run(seed=0)
+    phases = [p for p, _ in seen]
+    assert "hold" in phases and phases[0] != "hold"
+    first = phases.index("hold")
+    end = next((i for i in range(first, len(phases)) if phases[i] != "hold"), len(phases))
+    assert end - first >= 2
+    for i in range(first, end):
+        for k in keys:
+            assert torch.equal(seen[i][1][k], seen[first - 1][1][k])
+    assert any(not torch.equal(seen[i][1]["target_grasp_centre"], seen[i - 1][1]["target_grasp_centre"])
+               for i in range(1, first))
+    tr_free = build_translator("tbc/FetchPush-v0", "tbc/YumiConstrainedPush-v0", ae)
+    assert tr_free.hold is None
+
+
+def test_hold_validation():
+    from tbc.pipeline import Translator
+
+    torch.manual_seed(0)
+    ae = PairedAutoencoder(28, 36)
+    ae.fit_scalers(torch.randn(64, 28), torch.randn(64, 36))
+    tr = build_translator("tbc/FetchPush-v0", "tbc/YumiConstrainedPush-v0", ae)
+    with pytest.raises(ValueError, match="not phases"):
+        Translator(tr.teacher_env, tr.teacher, tr.student_env, tr.cross_decode, tr.tracker,
+                   hold=(("rest",), ("target_grasp_centre",)))
+    with pytest.raises(ValueError, match="hold needs the CrossDecode parts"):
+        Translator(tr.teacher_env, tr.teacher, tr.student_env, tr.cross_decode, tr.tracker,
+                   hold=(("hold",), ("nope",)))

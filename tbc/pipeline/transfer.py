@@ -51,13 +51,18 @@ class Translator:
             vector (``rel_key``, a part of ``cross_decode``), and every position part in ``position_keys``
             moves with it. The shared space then only has to carry where the gripper is *relative to the
             object*; where the object is comes from the teacher's simulator, exactly.
+        hold: ``None`` (the thesis: follow the teacher to the end) or ``(phases, target_keys)``: while the
+            teacher is in one of ``phases`` (its scripted "task done, stay" phase), the student keeps the
+            targets ``target_keys`` of the last step before, instead of following the teacher's backing
+            off, which drags an object the student pinches or pushes away from the goal again.
 
     Example:
         See :func:`build_translator`.
     """
 
     def __init__(self, teacher_env: Any, teacher: Any, student_env: Any, cross_decode: Any, tracker: Any,
-                 anchor: tuple[str, tuple[str, ...]] | None = None) -> None:
+                 anchor: tuple[str, tuple[str, ...]] | None = None,
+                 hold: tuple[tuple[str, ...], tuple[str, ...]] | None = None) -> None:
         self.teacher_env, self.teacher = teacher_env, teacher
         self.student_env, self.cross_decode, self.tracker = student_env, cross_decode, tracker
         if anchor is not None:
@@ -66,6 +71,16 @@ class Translator:
             if missing:
                 raise ValueError(f"anchor needs the CrossDecode parts {missing}; it has {sorted(cross_decode.parts)}")
         self.anchor = anchor
+        if hold is not None:
+            phases, keys = hold
+            unknown = [p for p in phases if p not in getattr(teacher, "phases", ())]
+            if unknown:
+                raise ValueError(f"hold phases {unknown} are not phases of {type(teacher).__name__}: "
+                                 f"{getattr(teacher, 'phases', ())}")
+            missing = [k for k in keys if k not in cross_decode.parts]
+            if missing:
+                raise ValueError(f"hold needs the CrossDecode parts {missing}; it has {sorted(cross_decode.parts)}")
+        self.hold = hold
 
     @torch.no_grad()
     def run(self, seed: int, spec: Any = None) -> TranslatedEpisode:
@@ -80,6 +95,8 @@ class Translator:
         robot = s_env.unwrapped.robot
         info = {"is_success": 0.0}
         any_success = False
+        held: dict[str, torch.Tensor] | None = None  # targets kept while the teacher holds
+        previous: dict[str, torch.Tensor] | None = None
         while not s_done:
             # the teacher moves first; the student tracks the translation of the state it reached
             if not t_done:
@@ -92,6 +109,15 @@ class Translator:
                 td_s.set(key, td_t.get(key))
             if self.anchor is not None:
                 self._anchor_on_teacher_object(td_s, t_obs)
+            if self.hold is not None:
+                phases, keys = self.hold
+                if self.teacher.phase(0) in phases:
+                    held = held if held is not None else (previous or {k: td_s.get(k).clone() for k in keys})
+                    for key in keys:
+                        td_s.set(key, held[key])
+                else:
+                    held = None
+                previous = {k: td_s.get(k).clone() for k in keys}
             action = self.tracker(td_s)["action"][0].numpy().astype(np.float32)
             next_obs, reward, s_term, s_trunc, info = s_env.step(action)
             closest = min(closest, float(np.linalg.norm(robot.grip_pos(s_env.unwrapped.data) - next_obs["achieved_goal"])))
@@ -139,11 +165,12 @@ def _to_transitions(rows: list) -> TensorDict:
 
 
 def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: float | None = None,
-                     anchor: bool = False) -> Translator:
+                     anchor: bool = False, hold: bool = False) -> Translator:
     """A :class:`Translator` for two env ids and a trained paired autoencoder (teacher = robot a).
 
     ``gain`` overrides the tracking controller's default gain; ``anchor=True`` makes the translation
-    object-anchored (see :class:`Translator`).
+    object-anchored; ``hold=True`` keeps the student's targets while the teacher is in its ``"hold"``
+    phase (see :class:`Translator`).
 
     Example:
         >>> import torch
@@ -180,4 +207,6 @@ def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: floa
         anchor_spec = ("target_object_rel", position_keys)
     decode = CrossDecode(model, parts=parts)
     tracker = trackers[robot]() if gain is None else trackers[robot](gain=gain)
-    return Translator(teacher_env, make_teacher(teacher_env), student_env, decode, tracker, anchor=anchor_spec)
+    teacher = make_teacher(teacher_env)
+    hold_spec = (("hold",), tuple(tracker_parts(robot))) if hold else None
+    return Translator(teacher_env, teacher, student_env, decode, tracker, anchor=anchor_spec, hold=hold_spec)

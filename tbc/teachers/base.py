@@ -105,6 +105,10 @@ class ScriptedTeacher(TensorDictModuleBase):
         """Name of a phase id."""
         return self.phases[phase_id]
 
+    def phase(self, i: int = 0) -> str:
+        """Name of the phase env ``i`` is in now (after the last :meth:`act`)."""
+        return self.phases[int(self._phase[i])]
+
     # -- TorchRL API -------------------------------------------------------------------------
     def forward(self, td: TensorDictBase) -> TensorDictBase:
         obs = td.get("observation")
