@@ -103,7 +103,7 @@ def _rollout(module, n_envs=400, horizon=50, episodes=2):
 
 
 def _lag1(x):
-    return float((x[:, 1:] * x[:, :-1]).mean() / (x * x).mean())
+    return float(((x[:, 1:] * x[:, :-1]).mean() / (x * x).mean()))
 
 
 def test_coloured_noise_is_correlated_in_time_and_redrawn_per_episode():
