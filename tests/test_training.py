@@ -34,8 +34,6 @@ def test_config_validation():
         DDPGConfig("tbc/FetchPush-v0", n_steps=0)
     with pytest.raises(ValueError, match="replay_priority"):
         DDPGConfig("tbc/FetchPush-v0", replay_priority="td_error")
-    with pytest.raises(ValueError, match="noise_beta"):
-        DDPGConfig("tbc/FetchPush-v0", noise_beta=-1.0)
     with pytest.raises(ValueError, match="motion_clip"):
         DDPGConfig("tbc/FetchPush-v0", motion_clip=0.0)
 

@@ -141,18 +141,11 @@ class GoalConditionedCriticNet(nn.Module):
 class GaussianEpsilonRandomModule(TensorDictModuleBase):
     """HER-style exploration: Gaussian noise, then with probability ``random_eps`` a uniform action.
 
-    ``a <- clip(a + sigma * n_t, low, high)``; then each row is replaced, with probability
+    ``a <- clip(a + sigma * N(0, 1), low, high)``; then each row is replaced, with probability
     ``random_eps``, by an action drawn uniformly from ``[low, high]``. Like TorchRL's exploration
     modules it acts only when the exploration type is ``RANDOM`` (or unset); under
     ``set_exploration_type(ExplorationType.DETERMINISTIC)`` (evaluation, TorchRL losses) it passes
     the action through.
-
-    The noise ``n_t`` is white, ``N(0, 1)`` at every step, when ``beta = 0`` (HER baselines). With
-    ``beta > 0`` it is *coloured* (Eberhard et al., 2023, "pink noise" for ``beta = 1``): at the first
-    step of an episode (``step_key`` is 0) each env draws a whole sequence of ``horizon`` unit-variance
-    Gaussian samples whose power falls as ``1 / f ** beta``, and step ``t`` adds sample ``t``. The
-    sequences wander, so an exploring gripper travels farther than under white noise of the same scale.
-    The env must count steps (tbc's TorchRL envs carry a ``StepCounter``).
 
     Args:
         sigma: Standard deviation of the Gaussian noise. Defaults to 0.2.
@@ -160,14 +153,9 @@ class GaussianEpsilonRandomModule(TensorDictModuleBase):
         low: Lower action bound. Defaults to -1.
         high: Upper action bound. Defaults to 1.
         action_key: Key of the action. Defaults to ``"action"``.
-        beta: Colour of the noise: 0 (default) white, 1 pink, 2 red (Brownian).
-        horizon: Length of a coloured sequence (the episode length); later steps wrap. Defaults to 50.
-        step_key: Key of the env's step count (``beta > 0`` only). Defaults to ``"step_count"``.
 
     Raises:
-        ValueError: If ``sigma < 0``, ``random_eps`` is not in ``[0, 1]``, ``low >= high``,
-            ``beta < 0`` or ``horizon < 2``; at run time, if ``beta > 0`` and the input has no
-            ``step_key``.
+        ValueError: If ``sigma < 0``, ``random_eps`` is not in ``[0, 1]`` or ``low >= high``.
 
     Example:
         >>> import torch
@@ -182,12 +170,6 @@ class GaussianEpsilonRandomModule(TensorDictModuleBase):
         >>> with set_exploration_type(ExplorationType.DETERMINISTIC):
         ...     bool((explore(td.clone())["action"] == 0).all())
         True
-        >>> pink = GaussianEpsilonRandomModule(sigma=0.2, random_eps=0.0, beta=1.0, horizon=50)
-        >>> td = TensorDict({"action": torch.zeros(4, 2), "step_count": torch.zeros(4, 1, dtype=torch.int64)}, [4])
-        >>> first = pink(td.clone())["action"]
-        >>> td["step_count"] += 1
-        >>> bool((pink(td.clone())["action"] != first).all())
-        True
     """
 
     def __init__(
@@ -198,16 +180,9 @@ class GaussianEpsilonRandomModule(TensorDictModuleBase):
         high: float = 1.0,
         *,
         action_key: NestedKey = "action",
-        beta: float = 0.0,
-        horizon: int = 50,
-        step_key: NestedKey = "step_count",
     ) -> None:
         if not float(sigma) >= 0:
             raise ValueError(f"sigma must be >= 0, got {sigma!r}")
-        if isinstance(beta, bool) or not isinstance(beta, (int, float)) or not 0 <= beta < float("inf"):
-            raise ValueError(f"beta must be a finite number >= 0, got {beta!r}")
-        if isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 2:
-            raise ValueError(f"horizon must be an int >= 2, got {horizon!r}")
         if not 0.0 <= float(random_eps) <= 1.0:
             raise ValueError(f"random_eps must be in [0, 1], got {random_eps!r}")
         if not float(low) < float(high):
@@ -220,52 +195,20 @@ class GaussianEpsilonRandomModule(TensorDictModuleBase):
         self.random_eps = float(random_eps)
         self.low = float(low)
         self.high = float(high)
-        self.beta, self.horizon, self.step_key = float(beta), horizon, step_key
-        self._sequences: torch.Tensor | None = None  # [envs, horizon, action dim], coloured noise only
-
-    def _coloured(self, n: int, dim: int, device: torch.device) -> torch.Tensor:
-        """``n`` sequences ``[n, horizon, dim]`` of unit-variance noise with power ~ 1 / f ** beta."""
-        freqs = torch.fft.rfftfreq(self.horizon, device=device)
-        freqs[0] = freqs[1]  # no DC blow-up: the lowest frequency is 1 / horizon
-        scale = freqs ** (-self.beta / 2)
-        spectrum = torch.complex(torch.randn(n, dim, freqs.numel(), device=device),
-                                 torch.randn(n, dim, freqs.numel(), device=device)) * scale
-        seq = torch.fft.irfft(spectrum, n=self.horizon)  # [n, dim, horizon]
-        seq = (seq - seq.mean(-1, keepdim=True)) / seq.std(-1, keepdim=True).clamp_min(1e-6)
-        return seq.transpose(-1, -2)
-
-    def _noise(self, tensordict: TensorDictBase, action: torch.Tensor) -> torch.Tensor:
-        if self.beta == 0:
-            return torch.randn_like(action)
-        step = tensordict.get(self.step_key, None)
-        if step is None:
-            raise ValueError(f"coloured exploration noise (beta={self.beta}) needs the env's step count under "
-                             f"{self.step_key!r}; add a torchrl StepCounter transform")
-        flat = action.reshape(-1, action.shape[-1])
-        t = step.reshape(flat.shape[0], -1)[:, 0].long()
-        if self._sequences is None or self._sequences.shape[0] != flat.shape[0] \
-                or self._sequences.shape[-1] != flat.shape[-1]:
-            self._sequences = self._coloured(flat.shape[0], flat.shape[-1], action.device)
-        new = t == 0
-        if bool(new.any()):
-            self._sequences[new] = self._coloured(int(new.sum()), flat.shape[-1], action.device)
-        rows = torch.arange(flat.shape[0], device=action.device)
-        return self._sequences[rows, t % self.horizon].reshape(action.shape).to(action.dtype)
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         expl = exploration_type()
         if expl is not ExplorationType.RANDOM and expl is not None:
             return tensordict
         action = tensordict.get(self.action_key)
-        noisy = (action + self.sigma * self._noise(tensordict, action)).clamp(self.low, self.high)
+        noisy = (action + self.sigma * torch.randn_like(action)).clamp(self.low, self.high)
         uniform = torch.empty_like(action).uniform_(self.low, self.high)
         pick = torch.rand(action.shape[:-1] + (1,), device=action.device) < self.random_eps
         tensordict.set(self.action_key, torch.where(pick, uniform, noisy))
         return tensordict
 
     def extra_repr(self) -> str:
-        colour = f", beta={self.beta}, horizon={self.horizon}" if self.beta else ""
-        return f"sigma={self.sigma}, random_eps={self.random_eps}, low={self.low}, high={self.high}{colour}"
+        return f"sigma={self.sigma}, random_eps={self.random_eps}, low={self.low}, high={self.high}"
 
 
 @dataclass
@@ -325,8 +268,6 @@ def make_ddpg_actor_critic(
     norm_eps: float = 1e-2,
     noise_sigma: float = 0.2,
     random_eps: float = 0.3,
-    noise_beta: float = 0.0,
-    noise_horizon: int = 50,
     obs_key: NestedKey = "observation",
     goal_key: NestedKey = "desired_goal",
     action_key: NestedKey = "action",
@@ -347,8 +288,6 @@ def make_ddpg_actor_critic(
         norm_eps: Lower bound of the normalisers' std. Defaults to 0.01.
         noise_sigma: Gaussian exploration noise. Defaults to 0.2.
         random_eps: Probability of a uniform random action during exploration. Defaults to 0.3.
-        noise_beta: Colour of the exploration noise (0: white; see :class:`GaussianEpsilonRandomModule`).
-        noise_horizon: Length of a coloured noise sequence (the episode length). Defaults to 50.
         obs_key: Observation key. Defaults to ``"observation"``.
         goal_key: Desired-goal key. Defaults to ``"desired_goal"``.
         action_key: Action key. Defaults to ``"action"``.
@@ -385,8 +324,7 @@ def make_ddpg_actor_critic(
     spec = Bounded(-torch.ones(action_dim), torch.ones(action_dim), (action_dim,))
     actor = Actor(actor_net, in_keys=[obs_key, goal_key], out_keys=[action_key], spec=spec)
     critic = ValueOperator(critic_net, in_keys=[obs_key, goal_key, action_key], out_keys=["state_action_value"])
-    explore = GaussianEpsilonRandomModule(noise_sigma, random_eps, action_key=action_key, beta=noise_beta,
-                                          horizon=noise_horizon)
+    explore = GaussianEpsilonRandomModule(noise_sigma, random_eps, action_key=action_key)
     return DDPGActorCritic(
         actor=actor,
         critic=critic,

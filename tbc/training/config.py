@@ -35,8 +35,6 @@ class DDPGConfig:
         action_l2: Weight of the action penalty in the actor loss.
         noise_sigma: Gaussian exploration noise.
         random_eps: Probability of a uniform random action while collecting.
-        noise_beta: Colour of the Gaussian exploration noise: 0 white (HER baselines), 1 pink, 2 red; a
-            coloured sequence spans one episode (see :class:`tbc.modules.GaussianEpsilonRandomModule`).
         eval_every: Env steps between evaluations.
         eval_episodes: Fixed evaluation episodes (seeds ``eval_seed ...``).
         eval_seed: First evaluation seed (disjoint from training seeds).
@@ -104,7 +102,6 @@ class DDPGConfig:
     action_l2: float = 1.0
     noise_sigma: float = 0.2
     random_eps: float = 0.3
-    noise_beta: float = 0.0
     eval_every: int = 10_000
     eval_episodes: int = 100
     eval_seed: int = 1_000_000
@@ -145,7 +142,7 @@ class DDPGConfig:
         for name in ("actor_lr", "critic_lr"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
                 raise ValueError(f"DDPGConfig.{name} must be a finite number > 0, got {getattr(self, name)!r}")
-        for name in ("noise_sigma", "action_l2", "bc_coef", "bc_final", "noise_beta"):
+        for name in ("noise_sigma", "action_l2", "bc_coef", "bc_final"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
                 raise ValueError(f"DDPGConfig.{name} must be a finite number >= 0, got {getattr(self, name)!r}")
         if not 0.0 <= self.random_eps <= 1.0:

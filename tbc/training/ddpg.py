@@ -102,11 +102,8 @@ def _build(cfg: DDPGConfig, env, device: torch.device | None = None):
     obs_dim = env.observation_spec["observation"].shape[-1]
     goal_dim = env.observation_spec["desired_goal"].shape[-1]
     act_dim = env.action_spec.shape[-1]
-    import gymnasium as gym
-
-    horizon = gym.spec(cfg.env_id).max_episode_steps or 50
-    ac = make_ddpg_actor_critic(obs_dim, goal_dim, act_dim, hidden=cfg.hidden, noise_sigma=cfg.noise_sigma,
-                                random_eps=cfg.random_eps, noise_beta=cfg.noise_beta, noise_horizon=max(2, horizon))
+    ac = make_ddpg_actor_critic(obs_dim, goal_dim, act_dim, hidden=cfg.hidden,
+                                noise_sigma=cfg.noise_sigma, random_eps=cfg.random_eps)
     device = torch.device("cpu") if device is None else device
     ac.actor.to(device)  # the learner's networks (and their shared normalisers) live on the learner device
     ac.critic.to(device)
