@@ -6,7 +6,7 @@ successful tracked student episodes, with the student env steps they cost).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -27,6 +27,8 @@ class TranslatedEpisode:
         transitions: TorchRL-style transitions ``[T]`` (``observation``, ``desired_goal``,
             ``achieved_goal``, ``action``, ``next/...``) ready for a HER buffer.
         min_grip_object_distance: Closest approach of the student's grasp point to the object.
+        teacher_phases: The scripted teacher's phase at each student step (empty for a teacher without
+            phases).
     """
 
     success: bool
@@ -34,6 +36,7 @@ class TranslatedEpisode:
     transitions: TensorDict
     min_grip_object_distance: float
     success_any: bool = False
+    teacher_phases: list[str] = field(default_factory=list)
 
 
 class Translator:
@@ -95,6 +98,8 @@ class Translator:
         robot = s_env.unwrapped.robot
         info = {"is_success": 0.0}
         any_success = False
+        phases: list[str] = []
+        has_phases = hasattr(self.teacher, "phase") and bool(getattr(self.teacher, "phases", ()))
         held: dict[str, torch.Tensor] | None = None  # targets kept while the teacher holds
         previous: dict[str, torch.Tensor] | None = None
         while not s_done:
@@ -109,9 +114,11 @@ class Translator:
                 td_s.set(key, td_t.get(key))
             if self.anchor is not None:
                 self._anchor_on_teacher_object(td_s, t_obs)
+            if has_phases:
+                phases.append(self.teacher.phase(0))
             if self.hold is not None:
-                phases, keys = self.hold
-                if self.teacher.phase(0) in phases:
+                hold_phases, keys = self.hold
+                if self.teacher.phase(0) in hold_phases:
                     held = held if held is not None else (previous or {k: td_s.get(k).clone() for k in keys})
                     for key in keys:
                         td_s.set(key, held[key])
@@ -125,7 +132,8 @@ class Translator:
             any_success = any_success or bool(info["is_success"])
             rows.append((s_obs, action, reward, next_obs, bool(s_term), bool(s_done)))
             s_obs, first = next_obs, False
-        return TranslatedEpisode(bool(info["is_success"]), len(rows), _to_transitions(rows), closest, any_success)
+        return TranslatedEpisode(bool(info["is_success"]), len(rows), _to_transitions(rows), closest, any_success,
+                                 phases)
 
     def _anchor_on_teacher_object(self, td_s: TensorDict, t_obs: dict[str, np.ndarray]) -> None:
         rel_key, position_keys = self.anchor

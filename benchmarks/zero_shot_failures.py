@@ -1,0 +1,84 @@
+"""Where translated episodes fail: for each failure, the teacher's phase when the student lost its object.
+
+Runs translated episodes (teacher scripted, ``CrossDecode``, student tracker) on the given seeds and
+sorts every failure (student's object not within the env's threshold of the goal at the last step):
+
+* ``lost_in/<phase>``: the object was within the threshold at some step; ``<phase>`` is the scripted
+  teacher's phase at the step it left for the last time (``hold``: the teacher had finished);
+* ``never_reached``: it never was.
+
+Usage: python benchmarks/zero_shot_failures.py --model PATH [--task Push] [--episodes 60]
+[--eval-seed 8000000] [--anchor] [--hold] [--name zero_shot_failures]
+Writes ``benchmarks/results/<name>.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+from pathlib import Path
+
+import numpy as np
+import torch
+from _common import write_result
+
+import tbc
+
+
+def sort_failures(episodes, threshold: float) -> dict[str, int]:
+    """Counts of ``success``, ``never_reached`` and ``lost_in/<phase>`` over translated episodes."""
+    counts: collections.Counter[str] = collections.Counter()
+    for ep in episodes:
+        if ep.success:
+            counts["success"] += 1
+            continue
+        t = ep.transitions
+        dist = torch.linalg.vector_norm(t["next", "achieved_goal"] - t["desired_goal"], dim=-1).numpy()
+        inside = np.flatnonzero(dist < threshold)
+        if len(inside) == 0:
+            counts["never_reached"] += 1
+            continue
+        left = min(int(inside[-1]) + 1, len(dist) - 1)  # the step whose action took it out for good
+        phase = ep.teacher_phases[left] if ep.teacher_phases else "unknown"
+        counts[f"lost_in/{phase}"] += 1
+    return dict(counts)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--model", type=Path, required=True)
+    parser.add_argument("--teacher", default="Fetch")
+    parser.add_argument("--student", default="YumiConstrained")
+    parser.add_argument("--task", default="Push")
+    parser.add_argument("--episodes", type=int, default=60)
+    parser.add_argument("--eval-seed", type=int, default=8_000_000, help="8 000 000+: the tuning seeds")
+    parser.add_argument("--anchor", action="store_true")
+    parser.add_argument("--hold", action="store_true")
+    parser.add_argument("--name", default="zero_shot_failures")
+    args = parser.parse_args()
+    if args.episodes < 1:
+        parser.error(f"--episodes must be >= 1, got {args.episodes}")
+    tbc.limit_threads(1)
+    from tbc.models import PairedAutoencoder
+    from tbc.pipeline import build_translator
+
+    try:
+        model = PairedAutoencoder.load(args.model)
+    except (FileNotFoundError, ValueError) as err:
+        parser.error(f"--model: {err}")
+    tr = build_translator(f"tbc/{args.teacher}{args.task}-v0", f"tbc/{args.student}{args.task}-v0", model,
+                          anchor=args.anchor, hold=args.hold)
+    threshold = float(tr.student_env.unwrapped.distance_threshold)
+    seeds = range(args.eval_seed, args.eval_seed + args.episodes)
+    counts = sort_failures([tr.run(s) for s in seeds], threshold)
+    key = f"{args.teacher.lower()}_to_{args.student.lower()}/{args.task.lower()}"
+    metrics = {f"{key}/{k}": v for k, v in sorted(counts.items())}
+    metrics[f"{key}/success_last"] = counts.get("success", 0) / args.episodes
+    print(metrics, flush=True)
+    write_result(args.name, seeds=[args.eval_seed], metrics=metrics,
+                 extra={"model": str(args.model), "anchor": args.anchor, "hold": args.hold,
+                        "episodes": args.episodes, "threshold": threshold})
+
+
+if __name__ == "__main__":
+    main()
