@@ -176,7 +176,8 @@ class EpisodeHERReplayBuffer(HERReplayBuffer):
         steps_key: Where the number of steps to the next observation goes.
         priority_fn: Maps the rows written by each :meth:`extend` (whole episodes) to their priorities,
             e.g. :class:`~tbc.replay_priority.GoalMotionPriority`; needs a
-            :class:`~tbc.replay_priority.ProportionalSampler` as ``sampler``. ``None`` (default): the sampler's own priorities, if any.
+            :class:`~tbc.replay_priority.ProportionalSampler` as ``sampler``. ``None`` (default): the
+            sampler's own priorities, if any.
         **kwargs: Those of :class:`~torchrl.data.HERReplayBuffer`.
 
     Example:

@@ -114,11 +114,12 @@ class Translator:
                 td_s.set(key, td_t.get(key))
             if self.anchor is not None:
                 self._anchor_on_teacher_object(td_s, t_obs)
-            if has_phases:
-                phases.append(self.teacher.phase(0))
+            phase = self.teacher.phase(0) if has_phases else None
+            if phase is not None:
+                phases.append(phase)
             if self.hold is not None:
                 hold_phases, keys = self.hold
-                if self.teacher.phase(0) in hold_phases:
+                if phase in hold_phases:
                     held = held if held is not None else (previous or {k: td_s.get(k).clone() for k in keys})
                     for key in keys:
                         td_s.set(key, held[key])
