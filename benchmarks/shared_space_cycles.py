@@ -6,15 +6,22 @@ zero-shot transfer on *validation* seeds (8 000 000 + k, disjoint from the 9 000
 ``benchmarks/zero_shot.py``); the best cycle by mean validation success is kept and then tested on
 ``--episodes`` held-out seeds.
 
+With ``--no-realign`` every cycle trains on the linear alignment from a fresh initialisation: the cycles
+are independent restarts, selected by validation zero-shot success. ``--test-all`` also tests every
+cycle's model on the held-out seeds, which shows whether the validation choice carries over (it costs
+``cycles x episodes`` translated episodes per task). ``--anchor`` / ``--hold`` translate as in
+``benchmarks/zero_shot.py``.
+
 Usage: python benchmarks/shared_space_cycles.py --twins runs/twins/fetch_to_yumiconstrained_start0-0.2 \
            --cycles 3 --epochs 40
-Writes ``benchmarks/results/shared_space_cycles.json`` and ``shared_space_cycles.png`` (loss curves,
-zero-shot success per cycle, decoded vs real student trajectories of validation twins).
+Writes ``benchmarks/results/<name>.json`` and ``<name>.png`` (``--name``, default ``shared_space_cycles``:
+loss curves, zero-shot success per cycle, decoded vs real student trajectories of validation twins).
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
 import json
 from pathlib import Path
 
@@ -36,8 +43,18 @@ def main() -> None:
     parser.add_argument("--val-episodes", type=int, default=50)
     parser.add_argument("--episodes", type=int, default=300)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--val-seed", type=int, default=8_000_000, help="first validation episode seed")
+    parser.add_argument("--no-realign", action="store_true",
+                        help="no DTW realignment: every cycle is a restart on the linear alignment")
+    parser.add_argument("--anchor", action="store_true", help="object-anchored translation")
+    parser.add_argument("--hold", action="store_true", help="keep the targets while the teacher holds")
+    parser.add_argument("--test-all", action="store_true",
+                        help="test every cycle's model on the held-out seeds, not only the selected one")
+    parser.add_argument("--name", default="shared_space_cycles", help="results/<name>.json and .png")
     parser.add_argument("--out", type=Path, default=None, help="model path (default: beside the twins)")
     args = parser.parse_args()
+    if args.val_seed >= 9_000_000 or args.val_seed + args.val_episodes > 9_000_000:
+        parser.error(f"--val-seed {args.val_seed}: validation seeds must stay below the held-out 9 000 000+")
     tbc.limit_threads(1)
     import torch
 
@@ -46,20 +63,26 @@ def main() -> None:
     from tbc.pipeline import build_translator, fit_shared_space
 
     ds = TwinDataset.load(args.twins)
-    out = args.out or args.twins.parent.parent / "zero_shot" / f"{args.twins.name}_cycles{args.cycles}_e{args.epochs}.pt"
+    kind = "restarts" if args.no_realign else "cycles"
+    out = args.out or args.twins.parent.parent / "zero_shot" / f"{args.twins.name}_{kind}{args.cycles}_e{args.epochs}.pt"
     out.parent.mkdir(parents=True, exist_ok=True)
     per_cycle: list[dict[str, float]] = []
+    states: list[dict] = []
+
+    def translator(task: str, model):
+        return build_translator(f"tbc/{args.teacher}{task}-v0", f"tbc/{args.student}{task}-v0", model,
+                                anchor=args.anchor, hold=args.hold)
 
     def score(model) -> float:
-        res = {}
-        for task in args.tasks:
-            tr = build_translator(f"tbc/{args.teacher}{task}-v0", f"tbc/{args.student}{task}-v0", model)
-            res[task] = tr.zero_shot(range(8_000_000, 8_000_000 + args.val_episodes))
+        res = {task: translator(task, model).zero_shot(range(args.val_seed, args.val_seed + args.val_episodes))
+               for task in args.tasks}
         per_cycle.append({t: r["success"] for t, r in res.items()})
+        states.append(copy.deepcopy(model.state_dict()))
         print(f"cycle {len(per_cycle) - 1}: validation zero-shot {per_cycle[-1]}", flush=True)
         return float(np.mean([r["success"] for r in res.values()]))
 
-    cfg = SharedSpaceConfig(cycles=args.cycles, epochs_per_cycle=args.epochs, lr=args.lr, seed=args.seed)
+    cfg = SharedSpaceConfig(cycles=args.cycles, epochs_per_cycle=args.epochs, lr=args.lr, seed=args.seed,
+                            realign=not args.no_realign)
     res = fit_shared_space(ds, cfg, out_path=out, select_fn=score)
     pair = f"{args.teacher.lower()}_to_{args.student.lower()}"
     metrics: dict[str, float] = {"best_cycle": res.best_cycle}
@@ -73,20 +96,31 @@ def main() -> None:
         for task, s in zs.items():
             metrics[f"cycle{c}/{pair}/{task.lower()}/val_success_last"] = s
     best = res.model
+    held_out = range(9_000_000, 9_000_000 + args.episodes)
     for task in args.tasks:
-        tr = build_translator(f"tbc/{args.teacher}{task}-v0", f"tbc/{args.student}{task}-v0", best)
-        zs = tr.zero_shot(range(9_000_000, 9_000_000 + args.episodes))
+        zs = translator(task, best).zero_shot(held_out)
         metrics[f"{pair}/{task.lower()}/success_last"] = zs["success"]
         metrics[f"{pair}/{task.lower()}/success_any"] = zs["success_any"]
         print(task, zs, flush=True)
-    write_result("shared_space_cycles", seeds=[args.seed], metrics=metrics,
+    if args.test_all:
+        model = copy.deepcopy(best)
+        for c, state in enumerate(states):
+            model.load_state_dict(state)
+            for task in args.tasks:
+                zs = translator(task, model).zero_shot(held_out)
+                metrics[f"cycle{c}/{pair}/{task.lower()}/test_success_last"] = zs["success"]
+                print(f"cycle {c} held-out {task}: {zs['success']}", flush=True)
+    write_result(args.name, seeds=[args.seed], metrics=metrics,
                  extra={"twins": str(args.twins), "model": str(out), "episodes": args.episodes,
-                        "val_episodes": args.val_episodes, "teacher_kwargs": ds.meta["config"].get("teacher_kwargs", {}),
+                        "val_episodes": args.val_episodes, "val_seed": args.val_seed, "anchor": args.anchor,
+                        "hold": args.hold, "realign": not args.no_realign,
+                        "teacher_kwargs": ds.meta["config"].get("teacher_kwargs", {}),
                         "shared_space": json.loads(json.dumps(cfg.__dict__, default=str))})
-    _plot(cycles, per_cycle, ds, best, torch, RESULTS / "shared_space_cycles.png", [int(i) for i in res.val_episodes[:3]])
+    _plot(cycles, per_cycle, ds, best, torch, RESULTS / f"{args.name}.png", [int(i) for i in res.val_episodes[:3]],
+          realign=not args.no_realign)
 
 
-def _plot(cycles, per_cycle, ds, model, torch, path: Path, idx: list[int]) -> None:
+def _plot(cycles, per_cycle, ds, model, torch, path: Path, idx: list[int], realign: bool = True) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -94,12 +128,13 @@ def _plot(cycles, per_cycle, ds, model, torch, path: Path, idx: list[int]) -> No
 
     fig, axes = plt.subplots(1, 4, figsize=(18, 3.6))
     for c, h in enumerate(cycles):
-        axes[0].plot(h["train_loss_curve"], label=f"cycle {c}" + (" (no DTW)" if c == 0 else " (DTW)"))
+        tag = " (DTW)" if realign and c > 0 else (" (no DTW)" if realign else " (restart)")
+        axes[0].plot(h["train_loss_curve"], label=f"cycle {c}{tag}")
     axes[0].set(xlabel="epoch", ylabel="train loss", yscale="log", title="AE training loss")
     axes[0].legend(fontsize=7)
     for task in per_cycle[0]:
         axes[1].plot(range(len(per_cycle)), [p[task] for p in per_cycle], marker="o", label=task)
-    axes[1].set(xlabel="cycle (0 = linear alignment)", ylabel="validation zero-shot success", ylim=(-0.02, 1.02),
+    axes[1].set(xlabel="cycle (0 = linear alignment)" if realign else "restart (linear alignment)", ylabel="validation zero-shot success", ylim=(-0.02, 1.02),
                 title="zero-shot per cycle")
     axes[1].legend(fontsize=7)
     ta, sb = ds.features("teacher"), ds.features("student")

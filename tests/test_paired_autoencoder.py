@@ -351,6 +351,23 @@ def test_reinit_each_cycle_switch():
     assert cont.history[1]["train_loss_curve"][0] < 0.7 * fresh.history[1]["train_loss_curve"][0]
 
 
+def test_realign_off_makes_cycles_restarts_on_the_linear_alignment():
+    eps_a, eps_b = _tiny_data()
+    base = {"cycles": 3, "epochs_per_cycle": 2, "hidden": (8,), "latent_dim": 2, "lr": 3e-3}
+    restarts = train_shared_space(eps_a, eps_b, SharedSpaceConfig(**base, realign=False), progress=False)
+    one = train_shared_space(eps_a, eps_b, SharedSpaceConfig(**{**base, "cycles": 1}), progress=False)
+    realigned = train_shared_space(eps_a, eps_b, SharedSpaceConfig(**base), progress=False)
+    assert all("realign_seconds" not in h for h in restarts.history)
+    assert all("realign_seconds" in h for h in realigned.history[:-1])
+    # the same linear pairs every cycle (DTW changes the pair count), a fresh initialisation each time
+    assert len({h["n_train_pairs"] for h in restarts.history}) == 1
+    assert restarts.history[0]["n_train_pairs"] == one.history[0]["n_train_pairs"]
+    assert restarts.history[0]["train_loss"] == one.history[0]["train_loss"]  # cycle 0 = a 1-cycle run
+    assert len({h["train_loss"] for h in restarts.history}) == 3
+    with pytest.raises(ValueError, match=r"SharedSpaceConfig\.realign must be a bool"):
+        SharedSpaceConfig(realign="no")
+
+
 def test_input_checks_and_make_features():
     eps_a, eps_b = _tiny_data(3)
     with pytest.raises(ValueError, match="same number of episodes"):

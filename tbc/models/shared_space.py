@@ -8,8 +8,9 @@ Procedure (one call of :func:`train_shared_space`):
    episode is paired with the step of the shorter one at the same relative time).
 3. For each cycle: (re-)initialise the parameters (every cycle when ``reinit_each_cycle``, else only
    the first), train ``epochs_per_cycle`` epochs of Adam over all aligned pairs, evaluate on the
-   validation episodes, score the cycle, then realign the training episodes by exact DTW in the latent
-   space of the model just trained (cost = mean squared latent difference).
+   validation episodes, score the cycle, then (with ``realign``, the default) realign the training
+   episodes by exact DTW in the latent space of the model just trained (cost = mean squared latent
+   difference). Without realignment, re-initialised cycles are restarts selected by their score.
 4. Return the model of the best-scoring cycle.
 
 Validation metrics per cycle (all on standardised features; reconstruction/cross errors are per-element
@@ -83,6 +84,9 @@ class SharedSpaceConfig:
         val_fraction: Fraction of episodes held out for validation (at least one episode).
         reinit_each_cycle: Re-initialise parameters (and Adam) at the start of every cycle; if false
             training continues from the previous cycle's weights.
+        realign: Realign the training pairs by DTW in the latent space after each cycle. If false every
+            cycle trains on the linear alignment, so with ``reinit_each_cycle`` the cycles are independent
+            restarts (other initialisation and batch order) among which the best is selected.
         dtw_band: Sakoe-Chiba half-width for the realignment (``None``: exact, unconstrained DTW).
         dtw_parallel: Run the DTW over numba's threads.
         hidden: Encoder hidden widths (decoder mirrored).
@@ -104,6 +108,7 @@ class SharedSpaceConfig:
     lambda_sim: float = 2.0
     val_fraction: float = 0.2
     reinit_each_cycle: bool = True
+    realign: bool = True
     dtw_band: int | None = None
     dtw_parallel: bool = False
     hidden: tuple[int, ...] = (60, 60)
@@ -130,7 +135,7 @@ class SharedSpaceConfig:
         v = self.val_fraction
         if isinstance(v, bool) or not (isinstance(v, (int, float)) and 0 < v < 1):
             raise bad("val_fraction", "in (0, 1)")
-        for name in ("reinit_each_cycle", "dtw_parallel"):
+        for name in ("reinit_each_cycle", "realign", "dtw_parallel"):
             if not isinstance(getattr(self, name), bool):
                 raise bad(name, "a bool")
         if self.dtw_band is not None and (
@@ -529,7 +534,7 @@ def train_shared_space(
                 best_score, best_cycle, best_state, best_paths = score, cycle, state, train_paths
 
             # --- realign the training episodes in the latent space of this cycle's model
-            if cycle + 1 < cfg.cycles:
+            if cfg.realign and cycle + 1 < cfg.cycles:
                 t_dtw = time.perf_counter()
                 z_a, z_b = train.latents(model)
                 train_paths, costs = train.dtw_paths(z_a, z_b, cfg.dtw_band, cfg.dtw_parallel)
