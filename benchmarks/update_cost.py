@@ -5,6 +5,11 @@ data, timed as the trainer runs it (HER sample + :class:`~tbc.objectives.DDPGBCL
 steps), with the single-tensor Adam the trainer uses and with ``fused=True``, alternating rounds, median
 over rounds.
 
+Part ``floor``: the same update written in plain torch (the same-sized MLPs, normalisation, clipped TD
+target, action penalty, fused Adam; no TensorDict, no TorchRL), alternating rounds with the trainer's
+update (fused Adam). It bounds what removing the library overhead could gain, and gives the update time
+alone per 100 k env steps at the default 40 updates per 100 steps.
+
 Part ``train``: :func:`tbc.training.train_ddpg` on ``tbc/FetchPush-v0`` for ``--frames`` steps, same seed,
 with ``collector="single"`` (collection and updates take turns on one core) and ``collector="multiasync"``
 (one worker process collects the next cycle while the learner updates: two cores). Reported: minutes per
@@ -13,9 +18,10 @@ waiting for data.
 
 Usage::
 
-    python benchmarks/update_cost.py [--frames 20000] [--parts update train]
+    python benchmarks/update_cost.py [--frames 20000] [--parts update floor train] [--name update_cost]
 
-Writes ``benchmarks/results/update_cost.json``. Run it on an otherwise idle machine.
+Writes ``benchmarks/results/<name>.json``. Run it on an otherwise idle machine (``floor`` compares within
+alternating rounds, so a loaded machine changes its times but less its ratio).
 """
 
 from __future__ import annotations
@@ -72,6 +78,77 @@ def _update_part(rounds: int, updates: int) -> dict[str, float]:
     return out
 
 
+def _floor_part(rounds: int, updates: int) -> dict[str, float]:
+    import copy
+
+    import torch
+    from torch import nn
+
+    from tbc.envs import make_env
+    from tbc.replay import EpisodeWriter
+    from tbc.training.config import DDPGConfig
+    from tbc.training.ddpg import TRANSITION_KEYS, _build, _update
+
+    cfg = DDPGConfig("tbc/FetchPush-v0", fused_adam=True)
+    env = make_env(cfg.env_id)
+    ac, buffer, loss, _, optim_actor, optim_critic = _build(cfg, env)
+    writer = EpisodeWriter(buffer, traj_key=None)
+    with torch.no_grad():
+        for _ in range(20):
+            writer.extend(env.rollout(50, ac.exploration_policy).unsqueeze(0).select(*TRANSITION_KEYS))
+    probe = buffer.sample()
+    n_in = probe["observation"].shape[-1] + probe["desired_goal"].shape[-1]
+    n_act = probe["action"].shape[-1]
+
+    def mlp(n_out: int, n_extra: int = 0) -> nn.Sequential:
+        layers, width = [], n_in + n_extra
+        for h in cfg.hidden:
+            layers += [nn.Linear(width, h), nn.ReLU()]
+            width = h
+        return nn.Sequential(*layers, nn.Linear(width, n_out))
+
+    actor, critic = nn.Sequential(*mlp(n_act), nn.Tanh()), mlp(1, n_act)
+    actor_t, critic_t = copy.deepcopy(actor).requires_grad_(False), copy.deepcopy(critic).requires_grad_(False)
+    oa = torch.optim.Adam(actor.parameters(), lr=cfg.actor_lr, fused=True)
+    oc = torch.optim.Adam(critic.parameters(), lr=cfg.critic_lr, fused=True)
+    mean, std = torch.zeros(n_in), torch.ones(n_in)
+    lo = -1.0 / (1.0 - cfg.gamma)
+
+    def plain_update(b) -> None:
+        s = ((torch.cat([b["observation"], b["desired_goal"]], -1) - mean) / std).clamp(-5, 5)
+        s2 = ((torch.cat([b["next", "observation"], b["next", "desired_goal"]], -1) - mean) / std).clamp(-5, 5)
+        with torch.no_grad():
+            q2 = critic_t(torch.cat([s2, actor_t(s2)], -1)).squeeze(-1)
+            y = (b["next", "reward"].squeeze(-1) + cfg.gamma * q2).clamp(lo, 0.0)
+        loss_value = (critic(torch.cat([s, b["action"]], -1)).squeeze(-1) - y).pow(2).mean()
+        pi = actor(s)
+        critic.requires_grad_(False)
+        loss_actor = (-critic(torch.cat([s, pi], -1)).squeeze(-1) + cfg.action_l2 * pi.pow(2).mean(-1)).mean()
+        critic.requires_grad_(True)
+        oa.zero_grad(set_to_none=True)
+        oc.zero_grad(set_to_none=True)
+        (loss_value + loss_actor).backward()
+        oa.step()
+        oc.step()
+
+    times: dict[str, list[float]] = {"tbc": [], "plain_torch": []}
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        for _ in range(updates):
+            _update(loss, optim_actor, optim_critic, buffer.sample())
+        times["tbc"].append((time.perf_counter() - t0) / updates * 1e3)
+        t0 = time.perf_counter()
+        for _ in range(updates):
+            plain_update(buffer.sample())
+        times["plain_torch"].append((time.perf_counter() - t0) / updates * 1e3)
+    out = {f"floor/update_ms/{k}": round(statistics.median(v), 2) for k, v in times.items()}
+    out["floor/library_overhead_share"] = round(1 - out["floor/update_ms/plain_torch"] / out["floor/update_ms/tbc"], 3)
+    per_100k = 0.4 * 1e5 / 1e3 / 60  # updates per 100 k steps at 40 per 100, ms -> minutes
+    for k in times:
+        out[f"floor/update_minutes_per_100k/{k}"] = round(out[f"floor/update_ms/{k}"] * per_100k, 2)
+    return out
+
+
 def _train_part(frames: int) -> dict[str, float]:
     from tbc.training import DDPGConfig, train_ddpg
 
@@ -94,19 +171,23 @@ def _train_part(frames: int) -> dict[str, float]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--parts", nargs="+", default=["update", "train"], choices=["update", "train"])
+    parser.add_argument("--parts", nargs="+", default=["update", "train"], choices=["update", "floor", "train"])
     parser.add_argument("--frames", type=int, default=20_000)
     parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--updates", type=int, default=100)
+    parser.add_argument("--name", default="update_cost", help="results/<name>.json")
     args = parser.parse_args()
     tbc.limit_threads(1)
     metrics: dict[str, float] = {}
     if "update" in args.parts:
         metrics.update(_update_part(args.rounds, args.updates))
         print(metrics)
+    if "floor" in args.parts:
+        metrics.update(_floor_part(args.rounds, args.updates))
+        print(metrics)
     if "train" in args.parts:
         metrics.update(_train_part(args.frames))
-    path = write_result("update_cost", seeds=[0], metrics=metrics)
+    path = write_result(args.name, seeds=[0], metrics=metrics)
     for k, v in metrics.items():
         print(f"{k}: {v}")
     print(f"wrote {path}")
