@@ -41,20 +41,31 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
 import tbc  # noqa: E402
 
 
-def _update_part(rounds: int, updates: int) -> dict[str, float]:
+def _filled(cfg):
+    """The trainer's buffer, loss and optimisers for ``cfg``, the buffer holding 20 exploration episodes."""
     import torch
 
     from tbc.envs import make_env
     from tbc.replay import EpisodeWriter
-    from tbc.training.config import DDPGConfig
-    from tbc.training.ddpg import TRANSITION_KEYS, _build, _update
+    from tbc.training.ddpg import TRANSITION_KEYS, _build
 
-    cfg = DDPGConfig("tbc/FetchPush-v0")
     env = make_env(cfg.env_id)
     ac, buffer, loss, _, optim_actor, optim_critic = _build(cfg, env)
     writer = EpisodeWriter(buffer, traj_key=None)
-    for _ in range(20):
-        writer.extend(env.rollout(50, ac.exploration_policy).unsqueeze(0).select(*TRANSITION_KEYS))
+    with torch.no_grad():
+        for _ in range(20):
+            writer.extend(env.rollout(50, ac.exploration_policy).unsqueeze(0).select(*TRANSITION_KEYS))
+    return buffer, loss, optim_actor, optim_critic
+
+
+def _update_part(rounds: int, updates: int) -> dict[str, float]:
+    import torch
+
+    from tbc.training.config import DDPGConfig
+    from tbc.training.ddpg import _update
+
+    cfg = DDPGConfig("tbc/FetchPush-v0")
+    buffer, loss, optim_actor, optim_critic = _filled(cfg)
     optims = {
         "single_tensor": (optim_actor, optim_critic),
         "fused": (torch.optim.Adam(loss.actor_network_params.values(True, True), lr=cfg.actor_lr, fused=True),
@@ -84,18 +95,11 @@ def _floor_part(rounds: int, updates: int) -> dict[str, float]:
     import torch
     from torch import nn
 
-    from tbc.envs import make_env
-    from tbc.replay import EpisodeWriter
     from tbc.training.config import DDPGConfig
-    from tbc.training.ddpg import TRANSITION_KEYS, _build, _update
+    from tbc.training.ddpg import _update
 
     cfg = DDPGConfig("tbc/FetchPush-v0", fused_adam=True)
-    env = make_env(cfg.env_id)
-    ac, buffer, loss, _, optim_actor, optim_critic = _build(cfg, env)
-    writer = EpisodeWriter(buffer, traj_key=None)
-    with torch.no_grad():
-        for _ in range(20):
-            writer.extend(env.rollout(50, ac.exploration_policy).unsqueeze(0).select(*TRANSITION_KEYS))
+    buffer, loss, optim_actor, optim_critic = _filled(cfg)
     probe = buffer.sample()
     n_in = probe["observation"].shape[-1] + probe["desired_goal"].shape[-1]
     n_act = probe["action"].shape[-1]
