@@ -8,6 +8,7 @@ Example:
 
 from __future__ import annotations
 
+from tbc.models.ensemble import PairedAutoencoderEnsemble
 from tbc.models.paired_autoencoder import (
     ACTIVATIONS,
     PairedAutoencoder,
@@ -25,6 +26,7 @@ from tbc.models.shared_space import (
 __all__ = [
     "ACTIVATIONS",
     "PairedAutoencoder",
+    "PairedAutoencoderEnsemble",
     "PairedLoss",
     "SharedSpaceConfig",
     "SharedSpaceResult",

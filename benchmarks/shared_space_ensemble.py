@@ -1,0 +1,90 @@
+"""Zero-shot transfer with an ensemble of independently initialised shared-space models.
+
+Trains ``--members`` restarts of the same recipe on the same twins (``SharedSpaceConfig(realign=False)``:
+every restart trains on the linear alignment from its own initialisation; restart ``k`` is the same model
+as cycle ``k`` of ``benchmarks/shared_space_cycles.py --no-realign`` with the same seed and settings), saves
+each, and scores the :class:`tbc.models.PairedAutoencoderEnsemble` of the first ``k`` members (mean of
+their cross-decoded student states) by zero-shot success on the validation seeds (8 000 000+) and on the
+held-out seeds (9 000 000+).
+
+Usage: python benchmarks/shared_space_ensemble.py --twins runs/twins/fetch_to_yumiconstrained --members 3 \
+           --tasks PickAndPlace --name ensemble_pnp
+Writes ``benchmarks/results/<name>.json``; the members go to ``runs/zero_shot/<twins>_members/``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from _common import write_result
+
+import tbc
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--twins", type=Path, required=True)
+    parser.add_argument("--teacher", default="Fetch")
+    parser.add_argument("--student", default="YumiConstrained")
+    parser.add_argument("--tasks", nargs="+", default=["PickAndPlace"])
+    parser.add_argument("--members", type=int, default=3)
+    parser.add_argument("--sizes", type=int, nargs="*", default=None,
+                        help="ensemble sizes to score (default: only --members)")
+    parser.add_argument("--epochs", type=int, default=40)
+    parser.add_argument("--lr", type=float, default=1e-3)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--anchor", action="store_true", help="object-anchored translation")
+    parser.add_argument("--hold", action="store_true", help="keep the targets while the teacher holds")
+    parser.add_argument("--val-episodes", type=int, default=60)
+    parser.add_argument("--episodes", type=int, default=300)
+    parser.add_argument("--name", default="shared_space_ensemble")
+    args = parser.parse_args()
+    sizes = args.sizes or [args.members]
+    if args.members < 1 or any(not 1 <= k <= args.members for k in sizes):
+        parser.error(f"--members must be >= 1 and every --sizes entry in [1, {args.members}], got "
+                     f"{args.members} and {sizes}")
+    tbc.limit_threads(1)
+    from tbc.data import TwinDataset
+    from tbc.models import PairedAutoencoder, PairedAutoencoderEnsemble, SharedSpaceConfig
+    from tbc.pipeline import build_translator, fit_shared_space
+
+    folder = args.twins.parent.parent / "zero_shot" / f"{args.twins.name}_members_e{args.epochs}_s{args.seed}"
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = [folder / f"member{k}.pt" for k in range(args.members)]
+    cfg = SharedSpaceConfig(cycles=args.members, epochs_per_cycle=args.epochs, lr=args.lr, seed=args.seed,
+                            realign=False)
+    if not all(p.exists() for p in paths):
+        saved: list[int] = []
+
+        def save_member(model) -> float:  # every restart is kept; the "best" choice is not used
+            model.save(paths[len(saved)])
+            saved.append(len(saved))
+            return 0.0
+
+        fit_shared_space(TwinDataset.load(args.twins), cfg, select_fn=save_member)
+    members = [PairedAutoencoder.load(p) for p in paths]
+
+    pair = f"{args.teacher.lower()}_to_{args.student.lower()}"
+    metrics: dict[str, float] = {}
+    for k in sizes:
+        ens = PairedAutoencoderEnsemble(members[:k])
+        for task in args.tasks:
+            tr = build_translator(f"tbc/{args.teacher}{task}-v0", f"tbc/{args.student}{task}-v0", ens,
+                                  anchor=args.anchor, hold=args.hold)
+            for split, first, n in (("val", 8_000_000, args.val_episodes), ("test", 9_000_000, args.episodes)):
+                zs = tr.zero_shot(range(first, first + n))
+                key = f"ensemble{k}/{pair}/{task.lower()}"
+                metrics[f"{key}/{split}_success_last"] = zs["success"]
+                metrics[f"{key}/{split}_success_any"] = zs["success_any"]
+                print(f"ensemble of {k}, {task}, {split}: {zs}", flush=True)
+    write_result(args.name, seeds=[args.seed], metrics=metrics,
+                 extra={"twins": str(args.twins), "members": [str(p) for p in paths], "sizes": sizes,
+                        "anchor": args.anchor, "hold": args.hold, "val_episodes": args.val_episodes,
+                        "episodes": args.episodes,
+                        "shared_space": json.loads(json.dumps(cfg.__dict__, default=str))})
+
+
+if __name__ == "__main__":
+    main()
