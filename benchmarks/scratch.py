@@ -2,7 +2,8 @@
 
 Each (env, seed) run trains with ``tbc.training.train_ddpg`` into ``runs/scratch/<env>/seed<k>`` and is
 evaluated every ``--eval-every`` steps on ``--eval-episodes`` fixed seeds (success at the last step).
-``--merge-only`` rebuilds the result file from whatever runs exist (unfinished runs are flagged).
+``--merge-only`` updates the result file from whatever runs exist (unfinished runs are flagged); results of
+runs no longer on disk are kept.
 
 Usage: python benchmarks/scratch.py --env tbc/FetchPush-v0 --seeds 0 1 2 --frames 200000 --jobs 2
        [--set polyak=0.8 --variant pol80]   (an ablation: runs in ``runs/scratch_pol80/``)
@@ -12,6 +13,7 @@ Writes ``benchmarks/results/scratch.json`` (curves ``scratch/<env>/seed<k>``) an
 from __future__ import annotations
 
 import argparse
+import json
 import multiprocessing as mp
 import signal
 import sys
@@ -46,35 +48,47 @@ def run_one(args: tuple[str, int, int, dict, float | None, str | None]) -> str:
 
 
 def merge(env_ids: list[str]) -> None:
-    """Rebuild the result file from every run on disk, of the defaults and of every ``--variant``."""
-    curves, metrics, seeds, unfinished = {}, {}, set(), []
+    """Update the result file from every run on disk, of the defaults and of every ``--variant``.
+
+    Curves and per-run metrics of runs that are no longer on disk (a fresh checkout has no ``runs/``)
+    are kept from the existing file; the medians are recomputed over all curves of each group.
+    """
+    previous = RESULTS / "scratch.json"
+    old = json.loads(previous.read_text()) if previous.exists() else {}
+    curves: dict[str, list] = dict(old.get("curves", {}))
+    metrics = {k: v for k, v in old.get("metrics", {}).items() if k.startswith(("minutes_per_100k/", "update_share/"))}
+    unfinished: list[str] = list(old.get("unfinished", []))
+    seeds = set(old.get("seeds", []))
     variants = [None] + sorted(p.name.removeprefix("scratch_") for p in RUNS.parent.glob("scratch_*") if p.is_dir())
     for variant in variants:
         kind = "scratch" if variant is None else f"scratch_{variant}"
         for env_id in env_ids:
-            per_seed = []
+            name = env_id if variant is None else f"{kind}/{env_id}"  # default names unchanged
             for seed, _, data in seed_runs(_runs(variant) / env_id.replace("/", "_")):
                 seeds.add(seed)
                 curves[f"{kind}/{env_id}/seed{seed}"] = data["curve"]
-                per_seed.append(data)
-                name = env_id if variant is None else f"{kind}/{env_id}"  # default names unchanged
+                run_name = f"{name}/seed{seed}"
+                if run_name in unfinished:
+                    unfinished.remove(run_name)
                 if not data.get("finished"):
-                    unfinished.append(f"{name}/seed{seed}")
+                    unfinished.append(run_name)
                 t = data["timings"]
                 if data["frames"]:
-                    metrics[f"minutes_per_100k/{name}/seed{seed}"] = run_minutes_per_100k(data)
-                    metrics[f"update_share/{name}/seed{seed}"] = round(t["update"] / max(sum(t.values()), 1e-9), 3)
-            if not per_seed:
-                continue
-            name = env_id if variant is None else f"{kind}/{env_id}"
-            for level in (0.5, 0.8, 0.9):
-                hits = [steps_to(d["curve"], level) for d in per_seed]
-                found = [h for h in hits if h is not None]
-                if found and len(found) == len(hits):
-                    metrics[f"steps_to_{level}/{name}/median"] = float(np.median(found))
-            finals = [d["curve"][-1][1] for d in per_seed if d["curve"]]
-            if finals:
-                metrics[f"final_success/{name}/median"] = float(np.median(finals))
+                    metrics[f"minutes_per_100k/{run_name}"] = run_minutes_per_100k(data)
+                    metrics[f"update_share/{run_name}"] = round(t["update"] / max(sum(t.values()), 1e-9), 3)
+    groups: dict[str, list[list]] = {}
+    for label, curve in curves.items():  # label: <kind>/<env id>/seed<k>
+        kind, rest = label.split("/", 1)
+        env_id = rest.rsplit("/", 1)[0]
+        groups.setdefault(env_id if kind == "scratch" else f"{kind}/{env_id}", []).append(curve)
+    for name, group in sorted(groups.items()):
+        for level in (0.5, 0.8, 0.9):
+            hits = [steps_to(c, level) for c in group]
+            if all(h is not None for h in hits):
+                metrics[f"steps_to_{level}/{name}/median"] = float(np.median(hits))
+        finals = [c[-1][1] for c in group if c]
+        if finals:
+            metrics[f"final_success/{name}/median"] = float(np.median(finals))
     write_result("scratch", seeds=sorted(seeds), metrics=metrics, curves=curves, extra={"unfinished": unfinished})
     _plot(curves, RESULTS / "scratch.png")
 

@@ -1,0 +1,60 @@
+"""The from-scratch benchmark's result merge keeps the results of runs that are no longer on disk."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCH = Path(__file__).resolve().parent.parent / "benchmarks"
+
+
+@pytest.fixture
+def scratch(tmp_path, monkeypatch):
+    monkeypatch.syspath_prepend(str(BENCH))
+    import _common
+    import scratch as module
+
+    monkeypatch.setattr(_common, "RESULTS", tmp_path / "results")
+    monkeypatch.setattr(module, "RESULTS", tmp_path / "results")
+    monkeypatch.setattr(module, "RUNS", tmp_path / "runs" / "scratch")
+    monkeypatch.setattr(module, "_plot", lambda curves, path: None)
+    yield module
+    sys.modules.pop("scratch", None)
+
+
+def _run(root: Path, curve: list, finished: bool = True) -> None:
+    root.mkdir(parents=True)
+    data = {"curve": curve, "finished": finished, "frames": 200, "timings": {"collect": 6.0, "update": 6.0}}
+    (root / "curve.json").write_text(json.dumps(data))
+
+
+def test_merge_keeps_curves_of_runs_gone_from_disk_and_recomputes_medians(scratch, tmp_path):
+    results = tmp_path / "results"
+    results.mkdir()
+    old = {
+        "curves": {"scratch_a/tbc/X-v0/seed0": [[0, 0.1], [100, 0.95]],
+                   "scratch_b/tbc/X-v0/seed0": [[0, 0.1], [100, 0.2]]},
+        "metrics": {"minutes_per_100k/scratch_a/tbc/X-v0/seed0": 9.0,
+                    "final_success/scratch_a/tbc/X-v0/median": 0.95},
+        "seeds": [0], "unfinished": ["scratch_b/tbc/X-v0/seed0"],
+    }
+    (results / "scratch.json").write_text(json.dumps(old))
+    # on disk (a fresh checkout): only variant b's seed 0, now finished, and a new seed 1
+    _run(tmp_path / "runs" / "scratch_b" / "tbc_X-v0" / "seed0", [[0, 0.1], [100, 0.5], [200, 0.92]])
+    _run(tmp_path / "runs" / "scratch_b" / "tbc_X-v0" / "seed1", [[0, 0.1], [100, 0.9]], finished=False)
+    scratch.merge(["tbc/X-v0"])
+    new = json.loads((results / "scratch.json").read_text())
+    assert new["curves"]["scratch_a/tbc/X-v0/seed0"] == old["curves"]["scratch_a/tbc/X-v0/seed0"]
+    assert new["curves"]["scratch_b/tbc/X-v0/seed0"][-1] == [200, 0.92]
+    m = new["metrics"]
+    assert m["minutes_per_100k/scratch_a/tbc/X-v0/seed0"] == 9.0
+    assert m["final_success/scratch_a/tbc/X-v0/median"] == 0.95
+    assert m["steps_to_0.9/scratch_a/tbc/X-v0/median"] == 100
+    assert m["final_success/scratch_b/tbc/X-v0/median"] == pytest.approx((0.92 + 0.9) / 2)
+    assert m["steps_to_0.9/scratch_b/tbc/X-v0/median"] == 150  # seeds reach 0.9 at 200 and 100
+    assert m["minutes_per_100k/scratch_b/tbc/X-v0/seed0"] == 100.0  # 12 s per 200 steps
+    assert new["unfinished"] == ["scratch_b/tbc/X-v0/seed1"]
+    assert new["seeds"] == [0, 1]
