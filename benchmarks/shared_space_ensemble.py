@@ -5,7 +5,8 @@ every restart trains on the linear alignment from its own initialisation; restar
 as cycle ``k`` of ``benchmarks/shared_space_cycles.py --no-realign`` with the same seed and settings), saves
 each, and scores the :class:`tbc.models.PairedAutoencoderEnsemble` of the first ``k`` members (mean of
 their cross-decoded student states) by zero-shot success on the validation seeds (8 000 000+) and on the
-held-out seeds (9 000 000+).
+held-out seeds (9 000 000+); ``--pick i j ...`` scores the ensemble of chosen members, e.g. those best
+on validation (a rerun reuses the saved members).
 
 Usage: python benchmarks/shared_space_ensemble.py --twins runs/twins/fetch_to_yumiconstrained --members 3 \
            --tasks PickAndPlace --name ensemble_pnp
@@ -31,7 +32,9 @@ def main() -> None:
     parser.add_argument("--tasks", nargs="+", default=["PickAndPlace"])
     parser.add_argument("--members", type=int, default=3)
     parser.add_argument("--sizes", type=int, nargs="*", default=None,
-                        help="ensemble sizes to score (default: only --members)")
+                        help="ensemble sizes to score (default: only --members; empty: none)")
+    parser.add_argument("--pick", type=int, nargs="*", default=None,
+                        help="also score the ensemble of exactly these member indices (e.g. the best by validation)")
     parser.add_argument("--epochs", type=int, default=40)
     parser.add_argument("--lr", type=float, default=1e-3)
     parser.add_argument("--seed", type=int, default=0)
@@ -41,10 +44,12 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=300)
     parser.add_argument("--name", default="shared_space_ensemble")
     args = parser.parse_args()
-    sizes = args.sizes or [args.members]
+    sizes = [args.members] if args.sizes is None else args.sizes
     if args.members < 1 or any(not 1 <= k <= args.members for k in sizes):
         parser.error(f"--members must be >= 1 and every --sizes entry in [1, {args.members}], got "
                      f"{args.members} and {sizes}")
+    if args.pick is not None and (not args.pick or any(not 0 <= i < args.members for i in args.pick)):
+        parser.error(f"--pick needs member indices in [0, {args.members}), got {args.pick}")
     tbc.limit_threads(1)
     from tbc.data import TwinDataset
     from tbc.models import PairedAutoencoder, PairedAutoencoderEnsemble, SharedSpaceConfig
@@ -68,19 +73,22 @@ def main() -> None:
 
     pair = f"{args.teacher.lower()}_to_{args.student.lower()}"
     metrics: dict[str, float] = {}
-    for k in sizes:
-        ens = PairedAutoencoderEnsemble(members[:k])
+    subsets = {f"ensemble{k}": list(range(k)) for k in sizes}
+    if args.pick:
+        subsets["pick" + "-".join(map(str, args.pick))] = list(args.pick)
+    for label, idx in subsets.items():
+        ens = PairedAutoencoderEnsemble([members[i] for i in idx])
         for task in args.tasks:
             tr = build_translator(f"tbc/{args.teacher}{task}-v0", f"tbc/{args.student}{task}-v0", ens,
                                   anchor=args.anchor, hold=args.hold)
             for split, first, n in (("val", 8_000_000, args.val_episodes), ("test", 9_000_000, args.episodes)):
                 zs = tr.zero_shot(range(first, first + n))
-                key = f"ensemble{k}/{pair}/{task.lower()}"
+                key = f"{label}/{pair}/{task.lower()}"
                 metrics[f"{key}/{split}_success_last"] = zs["success"]
                 metrics[f"{key}/{split}_success_any"] = zs["success_any"]
-                print(f"ensemble of {k}, {task}, {split}: {zs}", flush=True)
+                print(f"ensemble {label} (members {idx}), {task}, {split}: {zs}", flush=True)
     write_result(args.name, seeds=[args.seed], metrics=metrics,
-                 extra={"twins": str(args.twins), "members": [str(p) for p in paths], "sizes": sizes,
+                 extra={"twins": str(args.twins), "members": [str(p) for p in paths], "subsets": subsets,
                         "anchor": args.anchor, "hold": args.hold, "val_episodes": args.val_episodes,
                         "episodes": args.episodes,
                         "shared_space": json.loads(json.dumps(cfg.__dict__, default=str))})
