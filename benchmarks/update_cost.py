@@ -153,13 +153,13 @@ def _floor_part(rounds: int, updates: int) -> dict[str, float]:
     return out
 
 
-def _train_part(frames: int) -> dict[str, float]:
+def _train_part(frames: int, fused_adam: bool = False) -> dict[str, float]:
     from tbc.training import DDPGConfig, train_ddpg
 
     out = {}
     for collector in ("single", "multiasync"):
         cfg = DDPGConfig("tbc/FetchPush-v0", seed=0, total_frames=frames, eval_every=frames, eval_episodes=10,
-                         collector=collector)
+                         collector=collector, fused_adam=fused_adam)
         with tempfile.TemporaryDirectory() as tmp:
             t0 = time.perf_counter()
             res = train_ddpg(cfg, tmp, progress=False)
@@ -180,6 +180,7 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--updates", type=int, default=100)
     parser.add_argument("--name", default="update_cost", help="results/<name>.json")
+    parser.add_argument("--fused-adam", action="store_true", help="part train: DDPGConfig(fused_adam=True)")
     args = parser.parse_args()
     tbc.limit_threads(1)
     metrics: dict[str, float] = {}
@@ -190,7 +191,7 @@ def main() -> None:
         metrics.update(_floor_part(args.rounds, args.updates))
         print(metrics)
     if "train" in args.parts:
-        metrics.update(_train_part(args.frames))
+        metrics.update(_train_part(args.frames, args.fused_adam))
     path = write_result(args.name, seeds=[0], metrics=metrics)
     for k, v in metrics.items():
         print(f"{k}: {v}")
