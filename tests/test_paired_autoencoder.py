@@ -1,4 +1,4 @@
-"""Tests for tbc.models: paired autoencoders, persistence, and the cyclic shared-space training."""
+"""Tests for tbc.models: paired autoencoders, ensembles, persistence, and the cyclic shared-space training."""
 
 from __future__ import annotations
 
@@ -8,16 +8,19 @@ import os
 import numpy as np
 import pytest
 import torch
+from tensordict import TensorDict
 
 from tbc.alignment import dtw_batch, linear_path
 from tbc.models import (
     PairedAutoencoder,
+    PairedAutoencoderEnsemble,
     SharedSpaceConfig,
     Standardizer,
     make_features,
     normalize_layout,
     train_shared_space,
 )
+from tbc.transforms import CrossDecode
 
 torch.set_num_threads(1)
 
@@ -385,3 +388,59 @@ def test_input_checks_and_make_features():
     assert make_features(np.zeros((4, 5)), np.ones((4, 3))).shape == (4, 8)
     with pytest.raises(ValueError, match="leading"):
         make_features(np.zeros((4, 5)), np.ones((3, 3)))
+
+
+# ---------------------------------------------------------------------------------------------------- ensembles
+def _member(seed: int, layout=LAYOUT, n_b: int = 10) -> PairedAutoencoder:
+    if (layout, n_b) == (LAYOUT, 10):
+        return _fitted_model(seed, latent_dim=4)
+    m = PairedAutoencoder(8, n_b, layout=layout, latent_dim=4)
+    m.fit_scalers(torch.randn(64, 8), torch.randn(64, n_b))
+    return m
+
+
+def test_ensemble_translations_are_the_members_mean_both_ways():
+    members = [_member(s) for s in range(3)]
+    ens = PairedAutoencoderEnsemble(members)
+    x_a, x_b = torch.randn(6, 8), torch.randn(6, 10)
+    want_b = sum(m.cross_a_to_b(x_a) for m in members) / 3
+    want_a = sum(m.cross_b_to_a(x_b) for m in members) / 3
+    torch.testing.assert_close(ens.cross_a_to_b(x_a), want_b)
+    torch.testing.assert_close(ens.cross_b_to_a(x_b), want_a)
+    # a one-member ensemble is that member; members really differ (else the mean would prove nothing)
+    torch.testing.assert_close(PairedAutoencoderEnsemble(members[:1]).cross_a_to_b(x_a), members[0].cross_a_to_b(x_a))
+    assert not torch.allclose(members[0].cross_a_to_b(x_a), members[1].cross_a_to_b(x_a))
+    assert len(ens) == 3 and (ens.n_a, ens.n_b) == (8, 10) and ens.layout == members[0].layout
+
+
+def test_ensemble_members_are_checked():
+    with pytest.raises(ValueError, match="at least one member"):
+        PairedAutoencoderEnsemble([])
+    with pytest.raises(TypeError, match=r"members\[1\] must be a PairedAutoencoder, got Linear"):
+        PairedAutoencoderEnsemble([_member(0), torch.nn.Linear(2, 2)])
+    with pytest.raises(ValueError, match=r"members\[1\] translates 8 -> 9 features"):
+        PairedAutoencoderEnsemble([_member(0), _member(1, layout=None, n_b=9)])
+    other = {**LAYOUT, "robot_b": "Hand"}
+    with pytest.raises(ValueError, match=r"members\[1\] has another observation layout"):
+        PairedAutoencoderEnsemble([_member(0), _member(1, layout=other)])
+
+
+def test_ensemble_load_from_saved_members(tmp_path):
+    members = [_member(s) for s in range(2)]
+    paths = [m.save(tmp_path / f"m{i}.pt") for i, m in enumerate(members)]
+    ens = PairedAutoencoderEnsemble.load(paths)
+    x = torch.randn(4, 8)
+    torch.testing.assert_close(ens.cross_a_to_b(x), PairedAutoencoderEnsemble(members).cross_a_to_b(x))
+    with pytest.raises(TypeError, match="single path"):
+        PairedAutoencoderEnsemble.load(paths[0])
+
+
+def test_cross_decode_accepts_an_ensemble():
+    members = [_member(s) for s in range(2)]
+    ens = PairedAutoencoderEnsemble(members)
+    t = CrossDecode(ens, parts={"target_grasp_centre": (0, 3)})
+    td = TensorDict({"observation": torch.randn(4, 5), "desired_goal": torch.randn(4, 3)}, [4])
+    out = t(td)
+    feats = torch.cat([td["observation"], td["desired_goal"]], -1)
+    torch.testing.assert_close(out["student_target"], ens.cross_a_to_b(feats))
+    torch.testing.assert_close(out["target_grasp_centre"], ens.cross_a_to_b(feats)[:, :3])
