@@ -10,7 +10,8 @@ With ``--no-realign`` every cycle trains on the linear alignment from a fresh in
 are independent restarts, selected by validation zero-shot success. ``--test-all`` also tests every
 cycle's model on the held-out seeds, which shows whether the validation choice carries over (it costs
 ``cycles x episodes`` translated episodes per task). ``--anchor`` / ``--hold`` translate as in
-``benchmarks/zero_shot.py``.
+``benchmarks/zero_shot.py``. Every cycle's model is saved beside the selected one (``<out>_cycle<k>.pt``), so
+``benchmarks/shared_space_ensemble.py --models`` can average them without training them again.
 
 Usage: python benchmarks/shared_space_cycles.py --twins runs/twins/fetch_to_yumiconstrained_start0-0.2 \
            --cycles 3 --epochs 40
@@ -69,6 +70,9 @@ def main() -> None:
     per_cycle: list[dict[str, float]] = []
     states: list[dict] = []
 
+    def cycle_path(c: int) -> Path:
+        return out.with_name(f"{out.stem}_cycle{c}.pt")
+
     def translator(task: str, model):
         return build_translator(f"tbc/{args.teacher}{task}-v0", f"tbc/{args.student}{task}-v0", model,
                                 anchor=args.anchor, hold=args.hold)
@@ -78,6 +82,7 @@ def main() -> None:
                for task in args.tasks}
         per_cycle.append({t: r["success"] for t, r in res.items()})
         states.append(copy.deepcopy(model.state_dict()))
+        model.save(cycle_path(len(states) - 1))  # every cycle's model, e.g. for shared_space_ensemble.py --models
         print(f"cycle {len(per_cycle) - 1}: validation zero-shot {per_cycle[-1]}", flush=True)
         return float(np.mean([r["success"] for r in res.values()]))
 

@@ -10,7 +10,10 @@ on validation (a rerun reuses the saved members).
 
 Usage: python benchmarks/shared_space_ensemble.py --twins runs/twins/fetch_to_yumiconstrained --members 3 \
            --tasks PickAndPlace --name ensemble_pnp
-Writes ``benchmarks/results/<name>.json``; the members go to ``runs/zero_shot/<twins>_members/``.
+With ``--models a.pt b.pt ...`` the members are those saved models instead (e.g. the ``_cycle<k>.pt`` files
+of ``benchmarks/shared_space_cycles.py --no-realign``) and nothing is trained.
+Writes ``benchmarks/results/<name>.json``; trained members go to
+``runs/zero_shot/<twins>_members_e<epochs>_s<seed>/member<k>.pt``.
 """
 
 from __future__ import annotations
@@ -31,6 +34,8 @@ def main() -> None:
     parser.add_argument("--student", default="YumiConstrained")
     parser.add_argument("--tasks", nargs="+", default=["PickAndPlace"])
     parser.add_argument("--members", type=int, default=3)
+    parser.add_argument("--models", type=Path, nargs="+", default=None,
+                        help="saved models to use as the members (no training; sets --members to their count)")
     parser.add_argument("--sizes", type=int, nargs="*", default=None,
                         help="ensemble sizes to score (default: only --members; empty: none)")
     parser.add_argument("--pick", type=int, nargs="*", default=None,
@@ -44,6 +49,11 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=300)
     parser.add_argument("--name", default="shared_space_ensemble")
     args = parser.parse_args()
+    if args.models is not None:
+        missing = [str(p) for p in args.models if not p.is_file()]
+        if missing:
+            parser.error(f"--models: no such model files {missing}")
+        args.members = len(args.models)
     sizes = [args.members] if args.sizes is None else args.sizes
     if args.members < 1 or any(not 1 <= k <= args.members for k in sizes):
         parser.error(f"--members must be >= 1 and every --sizes entry in [1, {args.members}], got "
@@ -56,11 +66,11 @@ def main() -> None:
     from tbc.pipeline import build_translator, fit_shared_space
 
     folder = args.twins.parent.parent / "zero_shot" / f"{args.twins.name}_members_e{args.epochs}_s{args.seed}"
-    folder.mkdir(parents=True, exist_ok=True)
-    paths = [folder / f"member{k}.pt" for k in range(args.members)]
+    paths = list(args.models) if args.models else [folder / f"member{k}.pt" for k in range(args.members)]
     cfg = SharedSpaceConfig(cycles=args.members, epochs_per_cycle=args.epochs, lr=args.lr, seed=args.seed,
                             realign=False)
     if not all(p.exists() for p in paths):
+        folder.mkdir(parents=True, exist_ok=True)
         saved: list[int] = []
 
         def save_member(model) -> float:  # every restart is kept; the "best" choice is not used
