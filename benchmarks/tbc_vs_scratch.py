@@ -38,7 +38,7 @@ def _task_root(teacher: str, student: str, task: str) -> Path:
 
 def run_one(job: tuple) -> str:
     (kind, seed, teacher, student, task, model_path, frames, scratch_frames, common, overrides, variant, demo_set,
-     extend_from, stop_at, scratch_variant, scratch_overrides) = job
+     extend_from, stop_at, scratch_variant, scratch_overrides, translation) = job
     import dataclasses
 
     import tbc
@@ -61,7 +61,9 @@ def run_one(job: tuple) -> str:
         cfg = dataclasses.replace(cfg, total_frames=frames)  # an extended run keeps its original BC schedule
         translator = None
         if cfg.guide_cycles:
-            translator = build_translator(f"tbc/{teacher}{task}-v0", student_id, PairedAutoencoder.load(model_path))
+            # the guided episodes use the demos' translation (anchor / hold)
+            translator = build_translator(f"tbc/{teacher}{task}-v0", student_id, PairedAutoencoder.load(model_path),
+                                          **translation)
         train_tbc(cfg, demos, out, translator=translator, progress=False, extend=extend_from is not None,
                   stop_at_success=stop_at)
     else:
@@ -278,7 +280,8 @@ def main() -> None:
                        args.demo_set, anchor=args.anchor, hold=args.hold)
         jobs = [(kind, seed, args.teacher, args.student, task, str(args.model), args.frames, args.scratch_frames, common,
                  overrides, args.variant, args.demo_set, args.extend_from, args.stop_at, args.scratch_variant,
-                 scratch_overrides) for task in args.tasks for seed in args.seeds for kind in args.kinds]
+                 scratch_overrides, {"anchor": args.anchor, "hold": args.hold})
+                for task in args.tasks for seed in args.seeds for kind in args.kinds]
         # SIGTERM must reach the workers too: SystemExit leaves the with block, whose exit terminates the pool
         signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
         with mp.get_context("spawn").Pool(min(args.jobs, len(jobs)), maxtasksperchild=1) as pool:
