@@ -49,6 +49,7 @@ def main() -> None:
                         help="no DTW realignment: every cycle is a restart on the linear alignment")
     parser.add_argument("--anchor", action="store_true", help="object-anchored translation")
     parser.add_argument("--hold", action="store_true", help="keep the targets while the teacher holds")
+    parser.add_argument("--squeeze-below", type=float, default=None, help="YuMi tracker: command a firm grasp whenever the decoded gap is below this (m); off by default")
     parser.add_argument("--test-all", action="store_true",
                         help="test every cycle's model on the held-out seeds, not only the selected one")
     parser.add_argument("--name", default="shared_space_cycles", help="results/<name>.json and .png")
@@ -75,7 +76,7 @@ def main() -> None:
 
     def translator(task: str, model):
         return build_translator(f"tbc/{args.teacher}{task}-v0", f"tbc/{args.student}{task}-v0", model,
-                                anchor=args.anchor, hold=args.hold)
+                                anchor=args.anchor, hold=args.hold, squeeze_below=args.squeeze_below)
 
     def score(model) -> float:
         res = {task: translator(task, model).zero_shot(range(args.val_seed, args.val_seed + args.val_episodes))
@@ -118,7 +119,7 @@ def main() -> None:
     write_result(args.name, seeds=[args.seed], metrics=metrics,
                  extra={"twins": str(args.twins), "model": str(out), "episodes": args.episodes,
                         "val_episodes": args.val_episodes, "val_seed": args.val_seed, "anchor": args.anchor,
-                        "hold": args.hold, "realign": not args.no_realign,
+                        "hold": args.hold, "squeeze_below": args.squeeze_below, "realign": not args.no_realign,
                         "teacher_kwargs": ds.meta["config"].get("teacher_kwargs", {}),
                         "shared_space": json.loads(json.dumps(cfg.__dict__, default=str))})
     _plot(cycles, per_cycle, ds, best, torch, RESULTS / f"{args.name}.png", [int(i) for i in res.val_episodes[:3]],

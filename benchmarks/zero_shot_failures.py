@@ -54,6 +54,7 @@ def main() -> None:
     parser.add_argument("--eval-seed", type=int, default=8_000_000, help="8 000 000+: the tuning seeds")
     parser.add_argument("--anchor", action="store_true")
     parser.add_argument("--hold", action="store_true")
+    parser.add_argument("--squeeze-below", type=float, default=None, help="YuMi tracker: command a firm grasp whenever the decoded gap is below this (m); off by default")
     parser.add_argument("--name", default="zero_shot_failures")
     args = parser.parse_args()
     if args.episodes < 1:
@@ -67,7 +68,7 @@ def main() -> None:
     except (FileNotFoundError, ValueError) as err:
         parser.error(f"--model: {err}")
     tr = build_translator(f"tbc/{args.teacher}{args.task}-v0", f"tbc/{args.student}{args.task}-v0", model,
-                          anchor=args.anchor, hold=args.hold)
+                          anchor=args.anchor, hold=args.hold, squeeze_below=args.squeeze_below)
     threshold = float(tr.student_env.unwrapped.distance_threshold)
     seeds = range(args.eval_seed, args.eval_seed + args.episodes)
     counts = sort_failures([tr.run(s) for s in seeds], threshold)
@@ -76,7 +77,7 @@ def main() -> None:
     metrics[f"{key}/success_last"] = counts.get("success", 0) / args.episodes
     print(metrics, flush=True)
     write_result(args.name, seeds=[args.eval_seed], metrics=metrics,
-                 extra={"model": str(args.model), "anchor": args.anchor, "hold": args.hold,
+                 extra={"model": str(args.model), "anchor": args.anchor, "hold": args.hold, "squeeze_below": args.squeeze_below,
                         "episodes": args.episodes, "threshold": threshold})
 
 

@@ -27,6 +27,9 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--gain", type=float, default=None)
     parser.add_argument("--anchor", action="store_true", help="object-anchored translation (tbc.pipeline.Translator)")
     parser.add_argument("--hold", action="store_true", help="keep the targets while the teacher holds")
+    parser.add_argument("--squeeze-below", type=float, default=None,
+                        help="YuMi tracker: command a firm grasp whenever the decoded gap is below this (m); "
+                             "0.085 suits Pick & Place, not Push")
     parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--quick", action="store_true", help="5 episodes")
     args = parser.parse_args(argv)
@@ -50,7 +53,8 @@ def main(argv: list[str] | None = None) -> dict:
         if model.layout and "robot_a" in model.layout:
             model.check_layout({"robot_a": REGISTRY[teacher_id].robot, "robot_b": REGISTRY[student_id].robot},
                                source=str(args.model))
-        tr = build_translator(teacher_id, student_id, model, gain=args.gain, anchor=args.anchor, hold=args.hold)
+        tr = build_translator(teacher_id, student_id, model, gain=args.gain, anchor=args.anchor, hold=args.hold,
+                              squeeze_below=args.squeeze_below)
     except (FileNotFoundError, ValueError) as err:
         parser.error(f"--model: {err}")
     n_a = tr.teacher_env.unwrapped.robot.observation_dim + 3

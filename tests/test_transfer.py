@@ -52,6 +52,29 @@ def test_trackers_move_towards_targets():
         tracker_parts("Robby")
 
 
+def test_yumi_tracker_squeezes_decoded_grasps():
+    """Decoded gaps below ``squeeze_below`` become the closing command; wider ones are tracked as they are."""
+    gaps = torch.tensor([0.07, 0.12])  # a box between the grippers, and open grippers
+    td = TensorDict({"observation": torch.zeros(2, 33), "target_grasp_centre": torch.zeros(2, 3),
+                     "target_left": torch.stack([torch.zeros(2), gaps, torch.zeros(2)], dim=-1),
+                     "target_right": torch.zeros(2, 3)}, [2])
+    plain = YumiConstrainedTracker()(td.clone())["action"][:, 0]
+    squeezed = YumiConstrainedTracker(squeeze_below=0.085)(td.clone())["action"][:, 0]
+    torch.testing.assert_close(plain, 2 * (gaps - 0.05) / 0.15 - 1)
+    assert squeezed[0].item() == -1.0 and squeezed[1].item() == pytest.approx(plain[1].item())
+    half = YumiConstrainedTracker(squeeze_below=0.085, squeeze_gap=0.125)(td.clone())["action"][:, 0]
+    assert half[0].item() == pytest.approx(0.0)
+    for bad in (0.0, -0.1, True):
+        with pytest.raises(ValueError, match="squeeze_below"):
+            YumiConstrainedTracker(squeeze_below=bad)
+    with pytest.raises(ValueError, match="squeeze_gap"):
+        YumiConstrainedTracker(squeeze_below=0.08, squeeze_gap=0.3)
+    ae = PairedAutoencoder(28, 28)
+    ae.fit_scalers(torch.randn(50, 28), torch.randn(50, 28))
+    with pytest.raises(ValueError, match="YumiConstrained tracker"):
+        build_translator("tbc/FetchPickAndPlace-v0", "tbc/FetchPickAndPlaceSphere-v0", ae, squeeze_below=0.08)
+
+
 def test_object_anchored_translation_aims_at_the_teachers_object():
     """With anchor=True the grasp-point target is the teacher's real object minus the decoded offset."""
     from tbc.controllers.tracking import object_anchor_parts

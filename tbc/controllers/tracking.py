@@ -68,10 +68,19 @@ class YumiConstrainedTracker(_Tracker):
     gain of 1 overshoots: 0.5 was best in zero-shot Fetch -> YuMi Pick & Place on tuning seeds
     8 000 000-8 000 059 (0.67 success at the last step vs 0.17 at 1.5, 0.55 at 0.3).
 
+    A decoded state gives where the grippers are, not how hard they press: with a box squeezed between
+    them, the decoded gap is the box's width, and commanding exactly that gap holds the box without force,
+    so it slips out on the way (most Fetch -> YuMi Pick & Place failures, ``BENCHMARKS.md``).
+    ``squeeze_below`` turns every decoded gap below it into the ``squeeze_gap`` command (the closing
+    command of YuMi's own scripted grasp), so a decoded grasp becomes a firm one. It suits tasks that carry
+    the object; on Push (grippers closed beside the object) it costs success, so it is off by default.
+
     Args:
         gain: Proportional gain on the grasp-centre error (metres -> action units x ``pos_scale``).
         pos_scale: Metres per unit of position action of the env.
         gap_range: Gap (m) at action -1 and +1.
+        squeeze_below: Decoded gaps (m) below this are commanded as ``squeeze_gap``; ``None``: off.
+        squeeze_gap: Gap (m) commanded for a decoded grasp (the lower end of ``gap_range`` by default).
 
     Example:
         >>> import torch
@@ -87,15 +96,26 @@ class YumiConstrainedTracker(_Tracker):
     in_keys = ["observation", "target_grasp_centre", "target_left", "target_right"]
     out_keys = ["action"]
 
-    def __init__(self, gain: float = 0.5, pos_scale: float = 0.05, gap_range: tuple[float, float] = (0.05, 0.20)) -> None:
+    def __init__(self, gain: float = 0.5, pos_scale: float = 0.05, gap_range: tuple[float, float] = (0.05, 0.20),
+                 squeeze_below: float | None = None, squeeze_gap: float | None = None) -> None:
         super().__init__(gain)
         self.pos_scale = float(pos_scale)
         self.gap_lo, self.gap_hi = map(float, gap_range)
+        if not self.gap_lo < self.gap_hi:
+            raise ValueError(f"gap_range must be (low, high) with low < high, got {gap_range!r}")
+        if squeeze_below is not None and (isinstance(squeeze_below, bool) or not squeeze_below > 0):
+            raise ValueError(f"squeeze_below must be a gap > 0 in metres or None, got {squeeze_below!r}")
+        self.squeeze_below = None if squeeze_below is None else float(squeeze_below)
+        self.squeeze_gap = self.gap_lo if squeeze_gap is None else float(squeeze_gap)
+        if not self.gap_lo <= self.squeeze_gap <= self.gap_hi:
+            raise ValueError(f"squeeze_gap must lie in gap_range {gap_range!r}, got {squeeze_gap!r}")
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
         current = td.get("observation")[..., 0:3]
         move = self.gain * (td.get("target_grasp_centre") - current) / self.pos_scale
         gap = (td.get("target_left") - td.get("target_right")).norm(dim=-1, keepdim=True)
+        if self.squeeze_below is not None:
+            gap = torch.where(gap < self.squeeze_below, torch.full_like(gap, self.squeeze_gap), gap)
         a0 = 2.0 * (gap - self.gap_lo) / (self.gap_hi - self.gap_lo) - 1.0
         td.set("action", torch.cat([a0, move], dim=-1).clamp(-1.0, 1.0))
         return td

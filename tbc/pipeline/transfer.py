@@ -174,12 +174,14 @@ def _to_transitions(rows: list) -> TensorDict:
 
 
 def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: float | None = None,
-                     anchor: bool = False, hold: bool = False) -> Translator:
+                     anchor: bool = False, hold: bool = False, squeeze_below: float | None = None) -> Translator:
     """A :class:`Translator` for two env ids and a trained paired autoencoder (teacher = robot a).
 
     ``gain`` overrides the tracking controller's default gain; ``anchor=True`` makes the translation
     object-anchored; ``hold=True`` keeps the student's targets while the teacher is in its ``"hold"``
-    phase (see :class:`Translator`).
+    phase (see :class:`Translator`); ``squeeze_below`` (metres, YuMi-constrained students only) makes the
+    tracker squeeze whenever the decoded gap is below it (see
+    :class:`~tbc.controllers.tracking.YumiConstrainedTracker`).
 
     Example:
         >>> import torch
@@ -215,7 +217,12 @@ def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: floa
         parts["target_object_rel"] = rel
         anchor_spec = ("target_object_rel", position_keys)
     decode = CrossDecode(model, parts=parts)
-    tracker = trackers[robot]() if gain is None else trackers[robot](gain=gain)
+    kwargs: dict[str, Any] = {} if gain is None else {"gain": gain}
+    if squeeze_below is not None:
+        if robot != "YumiConstrained":
+            raise ValueError(f"squeeze_below is an option of the YumiConstrained tracker, not of {robot!r}")
+        kwargs["squeeze_below"] = squeeze_below
+    tracker = trackers[robot](**kwargs)
     teacher = make_teacher(teacher_env)
     hold_spec = (("hold",), tuple(tracker_parts(robot))) if hold else None
     return Translator(teacher_env, teacher, student_env, decode, tracker, anchor=anchor_spec, hold=hold_spec)
