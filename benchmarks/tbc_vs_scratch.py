@@ -62,7 +62,8 @@ def run_one(job: tuple) -> str:
         translator = None
         if cfg.guide_cycles:
             # the guided episodes use the demos' translation (anchor / hold)
-            translator = build_translator(f"tbc/{teacher}{task}-v0", student_id, PairedAutoencoder.load(model_path),
+            teacher_task = translation.pop("teacher_task", None) or task
+            translator = build_translator(f"tbc/{teacher}{teacher_task}-v0", student_id, PairedAutoencoder.load(model_path),
                                           **translation)
         train_tbc(cfg, demos, out, translator=translator, progress=False, extend=extend_from is not None,
                   stop_at_success=stop_at)
@@ -196,7 +197,7 @@ def _plot(curves: dict, dist: dict, path: Path) -> None:
 
 def make_demos(teacher: str, student: str, task: str, model_path: Path, attempts: int, seed: int, keep: str,
                name: str = "demos", anchor: bool = False, hold: bool = False,
-               squeeze_below: float | None = None) -> None:
+               squeeze_below: float | None = None, teacher_task: str | None = None) -> None:
     import tbc
 
     tbc.limit_threads(1)
@@ -208,7 +209,7 @@ def make_demos(teacher: str, student: str, task: str, model_path: Path, attempts
     root.mkdir(parents=True, exist_ok=True)
     if (root / f"{name}.pt").exists():
         return
-    tr = build_translator(f"tbc/{teacher}{task}-v0", f"tbc/{student}{task}-v0", PairedAutoencoder.load(model_path),
+    tr = build_translator(f"tbc/{teacher}{teacher_task or task}-v0", f"tbc/{student}{task}-v0", PairedAutoencoder.load(model_path),
                           anchor=anchor, hold=hold, squeeze_below=squeeze_below)
     demos = collect_translated_demos(tr, attempts, seed=seed, keep=keep)
     demos.save(root / f"{name}.pt")
@@ -217,7 +218,7 @@ def make_demos(teacher: str, student: str, task: str, model_path: Path, attempts
     reward_last = td["next", "reward"].squeeze(-1)[ends]
     n_success = int((reward_last == 0).sum())
     (root / f"{name}.json").write_text(json.dumps({
-        "model": str(model_path), "anchor": anchor, "hold": hold, "squeeze_below": squeeze_below, "keep": keep, "attempts": demos.attempts, "episodes": demos.episodes,
+        "model": str(model_path), "anchor": anchor, "hold": hold, "squeeze_below": squeeze_below, "teacher_task": teacher_task or task, "keep": keep, "attempts": demos.attempts, "episodes": demos.episodes,
         "successful_episodes": n_success, "student_steps": demos.student_steps, "seed": seed,
         "zero_shot_success": n_success / demos.attempts if keep != "success" else demos.success_rate}, indent=2))
     print(f"{task}: kept {demos.episodes} of {demos.attempts} translated episodes ({n_success} successful, "
@@ -237,6 +238,10 @@ def main() -> None:
     parser.add_argument("--anchor", action="store_true",
                         help="object-anchored translation for the demos (tbc.pipeline.Translator)")
     parser.add_argument("--squeeze-below", type=float, default=None, help="YuMi tracker: command a firm grasp whenever the decoded gap is below this (m); off by default")
+    parser.add_argument("--teacher-task", default=None,
+                        help="the teacher's own task for the demos, run on the student task's starts and goals "
+                             "(default: the student's task; e.g. PickAndPlace for Push: Fetch's Push env blocks its "
+                             "fingers, its Pick & Place env carries the box to the same table goal)")
     parser.add_argument("--hold", action="store_true",
                         help="the student keeps its targets while the teacher holds (tbc.pipeline.Translator)")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
@@ -279,10 +284,12 @@ def main() -> None:
             if not args.demo_set.startswith("demos"):
                 parser.error(f"--demo-set must start with 'demos', got {args.demo_set!r}")
             make_demos(args.teacher, args.student, task, args.model, args.demo_attempts, args.demo_seed, args.keep,
-                       args.demo_set, anchor=args.anchor, hold=args.hold, squeeze_below=args.squeeze_below)
+                       args.demo_set, anchor=args.anchor, hold=args.hold, squeeze_below=args.squeeze_below,
+                       teacher_task=args.teacher_task)
         jobs = [(kind, seed, args.teacher, args.student, task, str(args.model), args.frames, args.scratch_frames, common,
                  overrides, args.variant, args.demo_set, args.extend_from, args.stop_at, args.scratch_variant,
-                 scratch_overrides, {"anchor": args.anchor, "hold": args.hold, "squeeze_below": args.squeeze_below})
+                 scratch_overrides, {"anchor": args.anchor, "hold": args.hold, "squeeze_below": args.squeeze_below,
+                                    "teacher_task": args.teacher_task})
                 for task in args.tasks for seed in args.seeds for kind in args.kinds]
         # SIGTERM must reach the workers too: SystemExit leaves the with block, whose exit terminates the pool
         signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
