@@ -39,6 +39,9 @@ def main() -> None:
     parser.add_argument("--hold", action="store_true",
                         help="the student keeps its targets while the teacher is in its 'hold' phase")
     parser.add_argument("--squeeze-below", type=float, default=None, help="YuMi tracker: command a firm grasp whenever the decoded gap is below this (m); off by default")
+    parser.add_argument("--teacher-task", default=None,
+                        help="the teacher runs this task of its own on every target task's starts and goals "
+                             "(default: the same task; metrics then go under <pair>/<task>_by_<teacher task>/)")
     parser.add_argument("--eval-seed", type=int, default=9_000_000,
                         help="first translated episode seed (9 000 000+: held out; 8 000 000+: tuning)")
     parser.add_argument("--teacher-start", type=float, nargs=2, default=None, metavar=("LOW", "HIGH"),
@@ -83,18 +86,19 @@ def main() -> None:
         model, history = res.model, res.history
     metrics = {f"{pair}/twin_rejection_rate": round(twins.meta["rejection_rate"], 4)}
     for task in args.tasks:
-        tr = build_translator(f"tbc/{args.teacher}{task}-v0", f"tbc/{args.student}{task}-v0", model, gain=args.gain,
+        tr = build_translator(f"tbc/{args.teacher}{args.teacher_task or task}-v0", f"tbc/{args.student}{task}-v0", model, gain=args.gain,
                               anchor=args.anchor, hold=args.hold, squeeze_below=args.squeeze_below)
         zs = tr.zero_shot(range(args.eval_seed, args.eval_seed + args.episodes))
-        metrics[f"{pair}/{task.lower()}/success_last"] = zs["success"]
-        metrics[f"{pair}/{task.lower()}/success_any"] = zs["success_any"]
-        metrics[f"{pair}/{task.lower()}/min_grip_object_distance"] = round(zs["min_grip_object_distance"], 4)
+        key = task.lower() if args.teacher_task in (None, task) else f"{task.lower()}_by_{args.teacher_task.lower()}"
+        metrics[f"{pair}/{key}/success_last"] = zs["success"]
+        metrics[f"{pair}/{key}/success_any"] = zs["success_any"]
+        metrics[f"{pair}/{key}/min_grip_object_distance"] = round(zs["min_grip_object_distance"], 4)
         print(task, zs, flush=True)
     write_result(args.name, seeds=[args.seed], metrics=metrics,
                  extra={"twins": args.twins, "shared_space": json.loads(json.dumps(dataclasses.asdict(cfg), default=str)),
                         "tracking_gain": tr.tracker.gain, "teacher_kwargs": teacher_kwargs,
                         "via_prob": args.via_prob, "model": str(model_path), "anchor": args.anchor,
-                        "hold": args.hold, "squeeze_below": args.squeeze_below,
+                        "hold": args.hold, "squeeze_below": args.squeeze_below, "teacher_task": args.teacher_task,
                         "history": json.loads(json.dumps(history, default=float)), "episodes": args.episodes})
 
 
