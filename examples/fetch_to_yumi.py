@@ -48,7 +48,16 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--hold", action="store_true",
                         help="the student keeps its targets while the teacher is in its 'hold' phase instead of "
                              "following it as it backs off (tbc.pipeline.Translator)")
+    parser.add_argument("--teacher-task", default=None,
+                        help="the teacher's own task that demonstrates the target task's starts and goals "
+                             "(default: --task; e.g. PickAndPlace for Push: Fetch's Push env blocks its fingers, "
+                             "its Pick & Place env carries the box to the same table goal)")
+    parser.add_argument("--squeeze-below", type=float, default=None,
+                        help="YuMi tracker: command a firm grasp whenever the decoded gap is below this (m); "
+                             "0.085 for tasks that carry the object")
     args = parser.parse_args(argv)
+    if args.squeeze_below is not None and not args.squeeze_below > 0:
+        parser.error(f"--squeeze-below must be > 0, got {args.squeeze_below}")
     if args.via_prob is None:
         args.via_prob = 0.5 if args.task.startswith("Push") and "Hand" not in (args.teacher, args.student) else 0.0
     tbc.limit_threads(1)
@@ -68,7 +77,7 @@ def main(argv: list[str] | None = None) -> dict:
     p = PRESETS[args.preset or ("quick" if args.quick else "full")]
     ids = {name: f"tbc/{robot}{task}-v0" for name, robot, task in (
         ("proxy_teacher", args.teacher, "PickAndPlace"), ("proxy_student", args.student, "PickAndPlace"),
-        ("target_teacher", args.teacher, args.task), ("target_student", args.student, args.task))}
+        ("target_teacher", args.teacher, args.teacher_task or args.task), ("target_student", args.student, args.task))}
     missing = [i for i in ids.values() if i not in ENV_IDS]
     if missing:
         parser.error(f"unknown env ids {missing}; valid: {list(ENV_IDS)}")
@@ -91,16 +100,19 @@ def main(argv: list[str] | None = None) -> dict:
 
     print("[3/6] zero-shot transfer")
     translator = build_translator(ids["target_teacher"], ids["target_student"], model, anchor=args.anchor,
-                                  hold=args.hold)
+                                  hold=args.hold, squeeze_below=args.squeeze_below)
+    translation = {"anchor": args.anchor, "hold": args.hold, "squeeze_below": args.squeeze_below,
+                   "teacher_task": args.teacher_task or args.task}
     zs_path = out / "zero_shot.json"
     if zs_path.exists():
         zero_shot = json.loads(zs_path.read_text())
-        for name in ("anchor", "hold"):  # the demos of this folder came from another translation
-            if zero_shot.get(name, False) != getattr(args, name):
-                parser.error(f"{out} was made with {name}={zero_shot.get(name, False)}; use another --out")
+        defaults = {"anchor": False, "hold": False, "squeeze_below": None, "teacher_task": args.task}
+        for name, value in translation.items():  # the demos of this folder came from another translation
+            if zero_shot.get(name, defaults[name]) != value:
+                parser.error(f"{out} was made with {name}={zero_shot.get(name, defaults[name])}; use another --out")
     else:
         zero_shot = translator.zero_shot(range(2_000_000, 2_000_000 + p["zero_shot_episodes"]))
-        zero_shot["anchor"], zero_shot["hold"] = args.anchor, args.hold
+        zero_shot.update(translation)
         zs_path.write_text(json.dumps(zero_shot, indent=2))
     print(f"      zero-shot success {zero_shot['success']:.2f}")
 

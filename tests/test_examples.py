@@ -86,6 +86,9 @@ def test_fetch_to_yumi_smoke_and_resume(tmp_path):
 
     with pytest.raises(SystemExit):  # the folder's demos were translated without the object anchor
         mod.main(["--preset", "smoke", "--anchor", "--out", str(tmp_path / "p")])
+    with pytest.raises(SystemExit):  # ... and with the thesis' tracker (no squeeze) by the Push teacher
+        mod.main(["--preset", "smoke", "--squeeze-below", "0.085", "--teacher-task", "PickAndPlace",
+                  "--out", str(tmp_path / "p")])
 
 
 def test_shared_space_and_zero_shot_quick(tmp_path):

@@ -216,4 +216,7 @@ def test_training_recipes_usage_errors(capsys, model_files, tmp_path):
                  r"unknown DDPGConfig fields \['demo_batchsize'\]")
     _usage_error(capsys, "fetch_to_yumi", ["--out", str(out), "--student", "Nope"], r"unknown env ids")
     _usage_error(capsys, "fetch_to_yumi", ["--out", str(out), "--preset", "huge"], r"invalid choice: 'huge'")
+    _usage_error(capsys, "fetch_to_yumi", ["--out", str(out), "--squeeze-below", "0"], r"--squeeze-below must be > 0")
+    _usage_error(capsys, "fetch_to_yumi", ["--out", str(out), "--teacher-task", "Juggle"],
+                 r"unknown env ids \['tbc/FetchJuggle-v0'\]")
     assert not out.exists()
