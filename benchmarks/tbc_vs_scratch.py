@@ -36,6 +36,18 @@ def _task_root(teacher: str, student: str, task: str) -> Path:
     return RUNS / f"{teacher.lower()}_to_{student.lower()}" / task
 
 
+def _translator(teacher: str, student: str, task: str, model_path, translation: dict):
+    """The translator of the demos and the guided episodes: ``translation`` holds ``anchor``, ``hold``,
+    ``squeeze_below`` and ``teacher_task`` (the teacher's own task, default ``task``)."""
+    from tbc.models import PairedAutoencoder
+    from tbc.pipeline import build_translator
+
+    options = dict(translation)
+    teacher_task = options.pop("teacher_task", None) or task
+    return build_translator(f"tbc/{teacher}{teacher_task}-v0", f"tbc/{student}{task}-v0",
+                            PairedAutoencoder.load(model_path), **options)
+
+
 def run_one(job: tuple) -> str:
     (kind, seed, teacher, student, task, model_path, frames, scratch_frames, common, overrides, variant, demo_set,
      extend_from, stop_at, scratch_variant, scratch_overrides, translation) = job
@@ -44,8 +56,7 @@ def run_one(job: tuple) -> str:
     import tbc
 
     tbc.limit_threads(1)
-    from tbc.models import PairedAutoencoder
-    from tbc.pipeline import DemoSet, build_translator
+    from tbc.pipeline import DemoSet
     from tbc.pipeline.tbc_training import tbc_config, train_tbc
     from tbc.training import DDPGConfig, train_ddpg
 
@@ -61,10 +72,7 @@ def run_one(job: tuple) -> str:
         cfg = dataclasses.replace(cfg, total_frames=frames)  # an extended run keeps its original BC schedule
         translator = None
         if cfg.guide_cycles:
-            # the guided episodes use the demos' translation (anchor / hold)
-            teacher_task = translation.pop("teacher_task", None) or task
-            translator = build_translator(f"tbc/{teacher}{teacher_task}-v0", student_id, PairedAutoencoder.load(model_path),
-                                          **translation)
+            translator = _translator(teacher, student, task, model_path, translation)  # the demos' translation
         train_tbc(cfg, demos, out, translator=translator, progress=False, extend=extend_from is not None,
                   stop_at_success=stop_at)
     else:
@@ -196,21 +204,18 @@ def _plot(curves: dict, dist: dict, path: Path) -> None:
 
 
 def make_demos(teacher: str, student: str, task: str, model_path: Path, attempts: int, seed: int, keep: str,
-               name: str = "demos", anchor: bool = False, hold: bool = False,
-               squeeze_below: float | None = None, teacher_task: str | None = None) -> None:
+               name: str = "demos", translation: dict | None = None) -> None:
     import tbc
 
     tbc.limit_threads(1)
-    from tbc.models import PairedAutoencoder
-    from tbc.pipeline import build_translator
     from tbc.pipeline.tbc_training import collect_translated_demos
 
     root = _task_root(teacher, student, task)
     root.mkdir(parents=True, exist_ok=True)
     if (root / f"{name}.pt").exists():
         return
-    tr = build_translator(f"tbc/{teacher}{teacher_task or task}-v0", f"tbc/{student}{task}-v0", PairedAutoencoder.load(model_path),
-                          anchor=anchor, hold=hold, squeeze_below=squeeze_below)
+    translation = {"anchor": False, "hold": False, "squeeze_below": None, "teacher_task": None, **(translation or {})}
+    tr = _translator(teacher, student, task, model_path, translation)
     demos = collect_translated_demos(tr, attempts, seed=seed, keep=keep)
     demos.save(root / f"{name}.pt")
     td = demos.transitions
@@ -218,7 +223,7 @@ def make_demos(teacher: str, student: str, task: str, model_path: Path, attempts
     reward_last = td["next", "reward"].squeeze(-1)[ends]
     n_success = int((reward_last == 0).sum())
     (root / f"{name}.json").write_text(json.dumps({
-        "model": str(model_path), "anchor": anchor, "hold": hold, "squeeze_below": squeeze_below, "teacher_task": teacher_task or task, "keep": keep, "attempts": demos.attempts, "episodes": demos.episodes,
+        "model": str(model_path), **translation, "teacher_task": translation["teacher_task"] or task, "keep": keep, "attempts": demos.attempts, "episodes": demos.episodes,
         "successful_episodes": n_success, "student_steps": demos.student_steps, "seed": seed,
         "zero_shot_success": n_success / demos.attempts if keep != "success" else demos.success_rate}, indent=2))
     print(f"{task}: kept {demos.episodes} of {demos.attempts} translated episodes ({n_success} successful, "
@@ -280,17 +285,16 @@ def main() -> None:
             parser.error(str(err))
         common = {"eval_every": args.eval_every, "eval_episodes": args.eval_episodes,
                   "checkpoint_every": args.eval_every}
+        translation = {"anchor": args.anchor, "hold": args.hold, "squeeze_below": args.squeeze_below,
+                       "teacher_task": args.teacher_task}
         for task in args.tasks if "tbc" in args.kinds else []:
             if not args.demo_set.startswith("demos"):
                 parser.error(f"--demo-set must start with 'demos', got {args.demo_set!r}")
             make_demos(args.teacher, args.student, task, args.model, args.demo_attempts, args.demo_seed, args.keep,
-                       args.demo_set, anchor=args.anchor, hold=args.hold, squeeze_below=args.squeeze_below,
-                       teacher_task=args.teacher_task)
+                       args.demo_set, translation)
         jobs = [(kind, seed, args.teacher, args.student, task, str(args.model), args.frames, args.scratch_frames, common,
                  overrides, args.variant, args.demo_set, args.extend_from, args.stop_at, args.scratch_variant,
-                 scratch_overrides, {"anchor": args.anchor, "hold": args.hold, "squeeze_below": args.squeeze_below,
-                                    "teacher_task": args.teacher_task})
-                for task in args.tasks for seed in args.seeds for kind in args.kinds]
+                 scratch_overrides, translation) for task in args.tasks for seed in args.seeds for kind in args.kinds]
         # SIGTERM must reach the workers too: SystemExit leaves the with block, whose exit terminates the pool
         signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
         with mp.get_context("spawn").Pool(min(args.jobs, len(jobs)), maxtasksperchild=1) as pool:
