@@ -157,6 +157,52 @@ def test_tbc_levers_demos_pretrain_guide(tmp_path):
         train_ddpg({**cfg, "demo_batch_size": 0, "pretrain_updates": 0}, tmp_path / "x", progress=False)
 
 
+def _flat(state, prefix=""):
+    if isinstance(state, dict):
+        return {k2: v2 for k, v in state.items() for k2, v2 in _flat(v, f"{prefix}/{k}").items()}
+    return {prefix: state}
+
+
+def test_frozen_actor_and_normalizers(tmp_path):
+    """``actor_frozen_frames``: only the critic learns; ``normalizer_frozen_frames``: statistics stay put."""
+    cfg = {**TINY, "total_frames": 200, "checkpoint_every": 0, "eval_every": 1000, "eval_episodes": 1}
+    runs = {}
+    for name, extra in (("free", {}), ("frozen", {"actor_frozen_frames": 10_000, "normalizer_frozen_frames": 10_000}),
+                        ("thawed", {"actor_frozen_frames": 100, "normalizer_frozen_frames": 100})):
+        train_ddpg({**cfg, **extra}, tmp_path / name, progress=False)
+        runs[name] = _flat(torch.load(tmp_path / name / "checkpoint.pt", weights_only=False)["loss"])
+    init = _flat(_build_loss_state(cfg))
+    actor = [k for k in init if k.startswith("/actor_network_params") and ".mlp." in k]
+    critic = [k for k in init if k.startswith("/value_network_params") and ".mlp." in k]
+    counts = [k for k in init if k.endswith("normalizer.count")]
+    assert actor and critic and counts
+    assert all(torch.equal(runs["frozen"][k], init[k]) for k in actor)  # the actor kept its weights
+    assert not all(torch.equal(runs["frozen"][k], init[k]) for k in critic)  # the critic learnt
+    assert all(float(runs["frozen"][k]) == float(init[k]) for k in counts)  # no statistics collected
+    for name in ("free", "thawed"):  # after the frozen frames both learn again
+        assert not all(torch.equal(runs[name][k], init[k]) for k in actor)
+        assert all(float(runs[name][k]) > float(init[k]) for k in counts)
+    assert float(runs["thawed"][counts[0]]) < float(runs["free"][counts[0]])  # one cycle's data fewer
+    with pytest.raises(ValueError, match="actor_frozen_frames must be >= 0"):
+        DDPGConfig.from_dict({**cfg, "actor_frozen_frames": -1})
+
+
+def _build_loss_state(cfg):
+    """The loss state of a fresh run of ``cfg`` (the seeded initial weights)."""
+    import numpy as np
+
+    from tbc.envs import make_env
+    from tbc.training.ddpg import _build
+
+    config = DDPGConfig.from_dict(cfg)
+    torch.manual_seed(config.seed)
+    np.random.seed(config.seed)
+    env = make_env(config.env_id)
+    _, _, loss, *_ = _build(config, env)
+    env.close()
+    return loss.state_dict()
+
+
 def test_extend_a_finished_run(tmp_path):
     cfg = {**TINY, "total_frames": 200, "eval_every": 100, "checkpoint_every": 0}
     first = train_ddpg(cfg, tmp_path, progress=False)

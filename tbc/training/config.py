@@ -50,6 +50,12 @@ class DDPGConfig:
             actor loss plus Q-filtered BC, as the critic is still untrained the filter is close to random)
             or ``"bc"`` (plain behaviour cloning of every demo action; the critic learns by TD as before,
             with a target update every ``updates_per_cycle`` updates).
+        actor_frozen_frames: For the first this many online env steps only the critic learns: the actor
+            keeps its (pre-trained) weights and the BC schedule waits, so the first actor gradients come from
+            a critic that has seen the policy's own data (a critic warm-up; 0: off).
+        normalizer_frozen_frames: For the first this many online env steps the observation and goal
+            normalisers are not updated from collected data (with demos: they keep the demos' statistics,
+            the inputs a BC-pre-trained actor was fitted on; 0: off).
         guide_cycles: For this many first cycles, one extra episode per cycle is driven by the translated
             teacher (``guide`` argument of :func:`~tbc.training.train_ddpg`); its steps count as frames.
         n_steps: Length of the HER-relabelled returns of the agent buffer's samples (1: one-step TD, as
@@ -114,6 +120,8 @@ class DDPGConfig:
     q_filter: bool = True
     pretrain_updates: int = 0
     pretrain_actor: str = "ddpg_bc"
+    actor_frozen_frames: int = 0
+    normalizer_frozen_frames: int = 0
     guide_cycles: int = 0
     fused_adam: bool = False
     n_steps: int = 1
@@ -160,7 +168,8 @@ class DDPGConfig:
         for name in positive:
             if getattr(self, name) < 1:
                 raise ValueError(f"DDPGConfig.{name} must be >= 1, got {getattr(self, name)!r}")
-        for name in ("checkpoint_every", "demo_batch_size", "pretrain_updates", "guide_cycles"):
+        for name in ("checkpoint_every", "demo_batch_size", "pretrain_updates", "guide_cycles",
+                     "actor_frozen_frames", "normalizer_frozen_frames"):
             if getattr(self, name) < 0:
                 raise ValueError(f"DDPGConfig.{name} must be >= 0, got {getattr(self, name)!r}")
         for name in ("her_ratio", "polyak"):

@@ -302,8 +302,9 @@ def train_ddpg(
                 episode = guide(cfg.seed * 1_000_003 + 500_000 + cycle)
                 buffer.extend(episode.transitions.select(*TRANSITION_KEYS, strict=False))
                 guided = episode.steps
-            ac.update_normalizers(batch)
-            ac.goal_normalizer.update(batch["next", "achieved_goal"].reshape(-1, batch["desired_goal"].shape[-1]))
+            if frames >= cfg.normalizer_frozen_frames:
+                ac.update_normalizers(batch)
+                ac.goal_normalizer.update(batch["next", "achieved_goal"].reshape(-1, batch["desired_goal"].shape[-1]))
             timings["collect"] += time.perf_counter() - t0
             t0 = time.perf_counter()
             stats = None
@@ -315,7 +316,7 @@ def train_ddpg(
                     sample = torch.cat([sample_with_demos(buffer, demo_buffer, cfg.batch_size, 0), demo_rows], 0)
                 else:
                     sample = buffer.sample()
-                stats = _update(loss, optim_actor, optim_critic, sample)
+                stats = _update(loss, optim_actor, optim_critic, sample, train_actor=frames >= cfg.actor_frozen_frames)
             updater.step()
             sync_policy_weights(collector, ac.exploration_policy, collect_policy)
             timings["update"] += time.perf_counter() - t0
@@ -395,8 +396,18 @@ def load_policy(path: str | Path, *, device: str | torch.device = "cpu") -> Any:
     return actor
 
 
-def _update(loss, optim_actor, optim_critic, sample):
-    """One gradient step of actor and critic on ``sample``; advances the BC schedule."""
+def _update(loss, optim_actor, optim_critic, sample, *, train_actor: bool = True):
+    """One gradient step of actor and critic on ``sample``; advances the BC schedule.
+
+    With ``train_actor=False`` only the critic steps (and the BC schedule waits)."""
+    if not train_actor:
+        loss_value, _ = loss.loss_value(sample)
+        optim_critic.zero_grad(set_to_none=True)
+        loss_value.backward()
+        optim_critic.step()
+        weight = torch.as_tensor(float(loss.bc_schedule.value), device=loss_value.device)
+        zero = torch.zeros((), device=loss_value.device)
+        return {"loss_actor": zero, "loss_value": loss_value.detach(), "loss_bc": zero, "bc_weight": weight}
     stats = loss(sample)
     optim_actor.zero_grad(set_to_none=True)
     optim_critic.zero_grad(set_to_none=True)
