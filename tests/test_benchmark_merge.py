@@ -58,3 +58,29 @@ def test_merge_keeps_curves_of_runs_gone_from_disk_and_recomputes_medians(scratc
     assert m["minutes_per_100k/scratch_b/tbc/X-v0/seed0"] == 100.0  # 12 s per 200 steps
     assert new["unfinished"] == ["scratch_b/tbc/X-v0/seed1"]
     assert new["seeds"] == [0, 1]
+
+
+def test_bc_online_drift_merge_keeps_old_curves_and_flags_unfinished(tmp_path, monkeypatch):
+    monkeypatch.syspath_prepend(str(BENCH))
+    import _common
+    import bc_online_drift as module
+
+    results = tmp_path / "results"
+    results.mkdir()
+    monkeypatch.setattr(_common, "RESULTS", results)
+    monkeypatch.setattr(module, "RESULTS", results)
+    monkeypatch.setattr(module, "RUNS", tmp_path / "runs")
+    (results / "bc_online_drift.json").write_text(json.dumps(
+        {"curves": {"none/seed0": [[10, 0.9], [20, 0.5]]}, "metrics": {"none/seed0/success_at_0k": 0.9},
+         "seeds": [0]}))
+    _run(tmp_path / "runs" / "both_20k" / "seed1", [[10_000, 0.93], [20_000, 0.91]], finished=False)
+    module.merge(["none", "both_20k"])
+    new = json.loads((results / "bc_online_drift.json").read_text())
+    assert new["curves"]["none/seed0"] == [[10, 0.9], [20, 0.5]]  # gone from disk, kept
+    assert new["curves"]["both_20k/seed1"] == [[10_000, 0.93], [20_000, 0.91]]
+    assert new["metrics"]["both_20k/seed1/success_at_20k"] == 0.91
+    assert new["unfinished"] == ["both_20k/seed1"] and new["seeds"] == [0, 1]
+    assert new["variants"]["both_20k"] == {"actor_frozen_frames": 20_000, "normalizer_frozen_frames": 100_000,
+                                           "online_frames": 50_000}
+    assert (results / "bc_online_drift.png").stat().st_size > 1000
+    sys.modules.pop("bc_online_drift", None)
