@@ -203,6 +203,34 @@ def _build_loss_state(cfg):
     return loss.state_dict()
 
 
+def test_stop_at_the_first_evaluation_after_pretraining_resumes_exactly(tmp_path, monkeypatch):
+    """A run stopped at its first evaluation (frame 0, after BC pre-training) is not pre-trained again."""
+    import tbc.training.ddpg as ddpg_module
+    from tbc.pipeline import make_demo_buffer
+
+    real = ddpg_module.evaluate_policy
+    calls = []
+
+    def first_eval_succeeds(*args, **kwargs):
+        ev = real(*args, **kwargs)
+        calls.append(None)
+        return {**ev, "success": 1.0 if len(calls) == 1 else 0.0}
+
+    monkeypatch.setattr(ddpg_module, "evaluate_policy", first_eval_succeeds)
+    demos = _scripted_demo()
+    cfg = {**TINY, "total_frames": 200, "checkpoint_every": 0, "demo_batch_size": 8, "pretrain_updates": 20,
+           "pretrain_actor": "bc", "eval_every": 100}
+    ref = train_ddpg(cfg, tmp_path / "ref", demo_buffer=make_demo_buffer(demos, batch_size=8), progress=False)
+    calls.clear()
+    stopped = train_ddpg(cfg, tmp_path / "run", demo_buffer=make_demo_buffer(demos, batch_size=8), progress=False,
+                         stop_at_success=0.9)
+    assert stopped.frames == 0 and stopped.extra["stopped_at_success"] == 1.0
+    calls[:] = [None]
+    resumed = train_ddpg(cfg, tmp_path / "run", demo_buffer=make_demo_buffer(demos, batch_size=8), progress=False)
+    assert resumed.curve == ref.curve
+    assert _same(_weights(tmp_path / "ref")[0], _weights(tmp_path / "run")[0])
+
+
 def test_extend_a_finished_run(tmp_path):
     cfg = {**TINY, "total_frames": 200, "eval_every": 100, "checkpoint_every": 0}
     first = train_ddpg(cfg, tmp_path, progress=False)

@@ -230,7 +230,8 @@ def train_ddpg(
     random.seed(cfg.seed)
     frames, cycle, curve, next_eval = 0, 0, [], 0
     timings = {"collect": 0.0, "update": 0.0, "evaluate": 0.0}
-    if ckpt_path.exists():
+    resumed = ckpt_path.exists()
+    if resumed:
         try:
             state = torch.load(ckpt_path, weights_only=False, map_location=device)
         except Exception as err:  # noqa: BLE001 - name the file
@@ -246,7 +247,7 @@ def train_ddpg(
         next_eval = state["next_eval"]
         _set_rng_state(state["rng"])
 
-    if frames == 0 and cycle == 0 and cfg.pretrain_updates:
+    if not resumed and cfg.pretrain_updates:  # a checkpoint (even one at frame 0, stop_at_success) is pre-trained
         ac.update_normalizers(demo_buffer[:])  # statistics of the demonstrated states
         for k in range(cfg.pretrain_updates):  # "bc" pretrains on full batches, "ddpg_bc" on demo batches
             with warnings.catch_warnings():  # a sample size other than the buffer's is intended here
