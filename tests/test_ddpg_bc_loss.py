@@ -419,3 +419,36 @@ def test_loss_validation(kwargs):
     ac = _ac()
     with pytest.raises(ValueError):
         DDPGBCLoss(ac.actor, ac.critic, **kwargs)
+
+
+# -- anchor to a reference policy ------------------------------------------------------------------
+
+
+def test_anchor_to_the_reference_policy():
+    ac = _ac()
+    ac.update_normalizers(_batch(64, seed=5))
+    loss = _loss(ac, q_filter=False, anchor_coef=0.5, bc_coef=4.0)
+    loss.set_reference()
+    batch = _batch()
+    assert float(loss(batch)["loss_anchor"].detach()) == 0.0  # the actor is its own reference
+    with torch.no_grad():  # move the actor away from the reference
+        for value in loss.actor_network_params.values(True, True):
+            if value.requires_grad:
+                value.add_(0.1 * torch.randn_like(value))
+    ref_before = loss.reference_actor_params.clone()
+    out = loss(batch)
+    policy = loss.actor_network(batch.select("observation", "desired_goal").clone())["action"]
+    with loss.reference_actor_params.to_module(loss.actor_network):
+        ref = loss.actor_network(batch.select("observation", "desired_goal").clone())["action"]
+    expected = 0.5 * 4.0 * (policy - ref).pow(2).sum(-1).mean()
+    torch.testing.assert_close(out["loss_anchor"], expected)
+    _zero(loss)
+    out["loss_anchor"].backward()
+    assert _is_nonzero(_grads(loss, "actor_network")) and _is_zero(_grads(loss, "value_network"))
+    assert (loss.reference_actor_params == ref_before).all()  # frozen: no gradient, no change
+    assert "reference_actor_params" in "".join(loss.state_dict().keys())  # saved with checkpoints
+    assert float(_loss(ac)(batch)["loss_anchor"]) == 0.0  # off by default
+    with pytest.raises(RuntimeError, match="anchor_coef > 0"):
+        _loss(ac).set_reference()
+    with pytest.raises(ValueError, match="anchor_coef"):
+        _loss(ac, anchor_coef=-1.0)

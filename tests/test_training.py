@@ -219,7 +219,7 @@ def test_stop_at_the_first_evaluation_after_pretraining_resumes_exactly(tmp_path
     monkeypatch.setattr(ddpg_module, "evaluate_policy", first_eval_succeeds)
     demos = _scripted_demo()
     cfg = {**TINY, "total_frames": 200, "checkpoint_every": 0, "demo_batch_size": 8, "pretrain_updates": 20,
-           "pretrain_actor": "bc", "eval_every": 100}
+           "pretrain_actor": "bc", "eval_every": 100, "anchor_coef": 1.0}  # the anchor's reference is saved too
     ref = train_ddpg(cfg, tmp_path / "ref", demo_buffer=make_demo_buffer(demos, batch_size=8), progress=False)
     calls.clear()
     stopped = train_ddpg(cfg, tmp_path / "run", demo_buffer=make_demo_buffer(demos, batch_size=8), progress=False,

@@ -13,7 +13,7 @@
   weight ``w_t`` from a :class:`BCWeightSchedule` (constant, linear or exponential annealing).
 
 Without an ``"is_demo"`` entry (or with all of it ``False``) the loss is plain HER-DDPG and
-``loss_bc`` is 0. The total loss is ``loss_actor + loss_value + loss_bc``; ``loss_value`` moves only
+``loss_bc`` is 0. The total loss is ``loss_actor + loss_value + loss_bc`` (``+ loss_anchor`` with ``anchor_coef``); ``loss_value`` moves only
 the critic, ``loss_actor`` and ``loss_bc`` only the actor, so one backward over the sum is right.
 
 The 2019 TBC runs used ``actor_coef=0.001``, ``action_l2_coef=1.0``, ``bc_coef=0.0078`` with
@@ -184,6 +184,11 @@ class DDPGBCLoss(LossModule):
         bc_reduction: ``"mean"`` divides the summed squared BC error of the cloned rows by the
             number of demo rows in the batch; ``"sum"`` does not (2019 code). Defaults to
             ``"mean"``.
+        anchor_coef: Weight, relative to the BC weight of the moment, of an anchor term
+            ``|pi(s) - pi_ref(s)|^2`` on every row of the batch (``loss_anchor``), ``pi_ref`` being a frozen
+            copy of the actor taken by :meth:`set_reference` (e.g. after BC pre-training): behaviour cloning
+            of the reference policy on the agent's own states, annealed with the BC weight. Defaults to 0
+            (off; no reference is kept).
         delay_actor: Use a target actor. Defaults to ``True`` (HER-DDPG).
         delay_value: Use a target critic. Defaults to ``True``.
         reduction: ``"mean"``, ``"sum"`` or ``"none"`` (per-row losses). Defaults to ``"mean"``.
@@ -191,7 +196,7 @@ class DDPGBCLoss(LossModule):
     Raises:
         ValueError: On an invalid coefficient, ``gamma``, ``target_clip`` or reduction.
 
-    Output keys: ``loss_actor``, ``loss_value``, ``loss_bc``, ``pred_value``, ``target_value``,
+    Output keys: ``loss_actor``, ``loss_value``, ``loss_bc``, ``loss_anchor``, ``pred_value``, ``target_value``,
     ``pred_value_max``, ``target_value_max``, ``td_error`` (per row), ``bc_mask_fraction``
     (fraction of the demo rows that were cloned), ``demo_fraction``, ``bc_weight``.
 
@@ -250,6 +255,7 @@ class DDPGBCLoss(LossModule):
         "loss_actor",
         "loss_value",
         "loss_bc",
+        "loss_anchor",
         "pred_value",
         "target_value",
         "pred_value_max",
@@ -280,6 +286,7 @@ class DDPGBCLoss(LossModule):
         bc_coef: float | BCWeightSchedule = 1.0,
         q_filter: bool = True,
         bc_reduction: Literal["mean", "sum"] = "mean",
+        anchor_coef: float = 0.0,
         delay_actor: bool = True,
         delay_value: bool = True,
         reduction: Literal["mean", "sum", "none"] = "mean",
@@ -287,7 +294,8 @@ class DDPGBCLoss(LossModule):
         self._in_keys = None
         super().__init__()
         self._check_gamma(gamma)
-        for name, value in (("actor_coef", actor_coef), ("action_l2_coef", action_l2_coef)):
+        for name, value in (("actor_coef", actor_coef), ("action_l2_coef", action_l2_coef),
+                            ("anchor_coef", anchor_coef)):
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= 0:
                 raise ValueError(f"{name} must be a float >= 0, got {value!r}")
         if loss_function not in ("l2", "l1", "smooth_l1"):
@@ -322,6 +330,10 @@ class DDPGBCLoss(LossModule):
         self.__dict__["_buffer_links"] = self._collect_buffer_links()
         self._relink_buffers()
 
+        self.anchor_coef = float(anchor_coef)
+        if self.anchor_coef > 0:  # a frozen copy of the actor's weights and normaliser statistics (buffers)
+            self.reference_actor_params = TensorDictParams(
+                self.actor_network_params.data.clone(), no_convert=True)
         self.actor_in_keys = list(actor_network.in_keys)
         self.value_exclusive_keys = set(self.value_network.in_keys) - (
             set(self.actor_in_keys) | set(self.actor_network.out_keys)
@@ -524,6 +536,17 @@ class DDPGBCLoss(LossModule):
             }
         return self._reduce_loss(loss_value, tensordict=tensordict), metadata
 
+    def set_reference(self) -> None:
+        """Freeze a copy of the actor as it is now (weights and normaliser statistics) as the anchor's
+        ``pi_ref``.
+
+        Raises:
+            RuntimeError: If the loss was built with ``anchor_coef=0``.
+        """
+        if self.anchor_coef <= 0:
+            raise RuntimeError("set_reference() needs a loss built with anchor_coef > 0")
+        self.reference_actor_params.data.update_(self.actor_network_params.data)
+
     def loss_actor(
         self, tensordict: TensorDictBase, pred_value: torch.Tensor | None = None
     ) -> tuple[torch.Tensor, torch.Tensor, dict[str, torch.Tensor]]:
@@ -571,8 +594,18 @@ class DDPGBCLoss(LossModule):
             loss_bc = weight * bc_rows.sum()
         else:
             loss_bc = weight * bc_rows.sum() / n_demo.clamp_min(1)
+        if self.anchor_coef > 0:
+            with torch.no_grad(), self.reference_actor_params.to_module(self.actor_network, preserve_module_state=False):
+                ref_action = self.actor_network(
+                    tensordict.select(*self.actor_in_keys, strict=False).detach().clone()
+                ).get(self.tensor_keys.action)
+            anchor_rows = self.anchor_coef * weight * (policy_action - ref_action).pow(2).sum(-1)
+            loss_anchor = anchor_rows if self.reduction == "none" else self._reduce_loss(anchor_rows, tensordict=tensordict)
+        else:
+            loss_anchor = torch.zeros_like(q_pi) if self.reduction == "none" else q_pi.new_zeros(())
         with torch.no_grad():
             metadata = {
+                "loss_anchor": loss_anchor,
                 "bc_mask_fraction": (mask.sum() / n_demo.clamp_min(1)).to(q_pi.dtype),
                 "demo_fraction": (n_demo / max(demo.numel(), 1)).to(q_pi.dtype),
                 "bc_weight": torch.as_tensor(weight, dtype=q_pi.dtype),

@@ -56,6 +56,9 @@ class DDPGConfig:
         normalizer_frozen_frames: For the first this many online env steps the observation and goal
             normalisers are not updated from collected data (with demos: they keep the demos' statistics,
             the inputs a BC-pre-trained actor was fitted on; 0: off).
+        anchor_coef: Weight (relative to the BC weight of the moment) of an anchor to the policy as it
+            was after pre-training, ``|pi(s) - pi_ref(s)|^2`` on every batch row
+            (:class:`~tbc.objectives.DDPGBCLoss`); 0: off.
         guide_cycles: For this many first cycles, one extra episode per cycle is driven by the translated
             teacher (``guide`` argument of :func:`~tbc.training.train_ddpg`); its steps count as frames.
         n_steps: Length of the HER-relabelled returns of the agent buffer's samples (1: one-step TD, as
@@ -120,6 +123,7 @@ class DDPGConfig:
     q_filter: bool = True
     pretrain_updates: int = 0
     pretrain_actor: str = "ddpg_bc"
+    anchor_coef: float = 0.0
     actor_frozen_frames: int = 0
     normalizer_frozen_frames: int = 0
     guide_cycles: int = 0
@@ -150,7 +154,7 @@ class DDPGConfig:
         for name in ("actor_lr", "critic_lr"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
                 raise ValueError(f"DDPGConfig.{name} must be a finite number > 0, got {getattr(self, name)!r}")
-        for name in ("noise_sigma", "action_l2", "bc_coef", "bc_final"):
+        for name in ("noise_sigma", "action_l2", "bc_coef", "bc_final", "anchor_coef"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
                 raise ValueError(f"DDPGConfig.{name} must be a finite number >= 0, got {getattr(self, name)!r}")
         if not 0.0 <= self.random_eps <= 1.0:

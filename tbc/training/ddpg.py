@@ -114,7 +114,7 @@ def _build(cfg: DDPGConfig, env, device: torch.device | None = None):
                                 kind=cfg.bc_schedule, num_steps=cfg.bc_steps) if cfg.bc_schedule != "exponential" \
         else BCWeightSchedule(cfg.bc_coef, cfg.bc_final, kind="exponential", num_steps=cfg.bc_steps)
     loss = DDPGBCLoss(ac.actor, ac.critic, gamma=cfg.gamma, action_l2_coef=cfg.action_l2,
-                      bc_coef=schedule, q_filter=cfg.q_filter)
+                      bc_coef=schedule, q_filter=cfg.q_filter, anchor_coef=cfg.anchor_coef)
     updater = SoftUpdate(loss, eps=cfg.polyak)
     fused = {"fused": True} if cfg.fused_adam else {}
     optim_actor = torch.optim.Adam(loss.actor_network_params.values(True, True), lr=cfg.actor_lr, **fused)
@@ -262,6 +262,8 @@ def train_ddpg(
             else:
                 _update(loss, optim_actor, optim_critic, sample)
         updater.step()
+    if not resumed and cfg.anchor_coef > 0:
+        loss.set_reference()  # the pre-trained (or initial) actor is the anchor's reference
 
     logger = CSVLogger(exp_name="ddpg", log_dir=str(out))
     import gymnasium as gym
@@ -412,7 +414,7 @@ def _update(loss, optim_actor, optim_critic, sample, *, train_actor: bool = True
     stats = loss(sample)
     optim_actor.zero_grad(set_to_none=True)
     optim_critic.zero_grad(set_to_none=True)
-    (stats["loss_actor"] + stats["loss_value"] + stats["loss_bc"]).backward()
+    (stats["loss_actor"] + stats["loss_value"] + stats["loss_bc"] + stats["loss_anchor"]).backward()
     optim_actor.step()
     optim_critic.step()
     loss.bc_schedule.step()
