@@ -145,10 +145,25 @@ def merge(teacher: str, student: str, tasks: list[str]) -> dict:
                 metrics[f"final_success/{kind}/{env_id}/median"] = float(np.median([d["curve"][-1][1] for _, d in runs]))
                 metrics[f"best_success/{kind}/{env_id}/median"] = float(
                     np.median([max(y for _, y in d["curve"]) for _, d in runs]))
+                lows = {seed: _lowest_after(d["curve"], 0.9) for seed, d in runs}
+                for seed, low in lows.items():
+                    if low is not None:
+                        metrics[f"lowest_after_0.9/{kind}/{env_id}/seed{seed}"] = low
+                if all(low is not None for low in lows.values()):
+                    metrics[f"lowest_after_0.9/{kind}/{env_id}/median"] = float(np.median(list(lows.values())))
     write_result("tbc", seeds=sorted(seeds), metrics=metrics, curves=curves,
                  extra={"distance_curves": dist, "demos": demo_info, "unfinished": unfinished})
     _plot(curves, dist, RESULTS / "tbc.png")
     return metrics
+
+
+def _lowest_after(curve: list, level: float) -> float | None:
+    """The lowest success of the evaluations after the first one at or above ``level`` (does it hold?);
+    ``None`` without such an evaluation or any after it."""
+    first = next((i for i, (_, y) in enumerate(curve) if y >= level), None)
+    if first is None or first + 1 >= len(curve):
+        return None
+    return min(y for _, y in curve[first + 1:])
 
 
 def _baseline(kind: str, kinds) -> str | None:

@@ -84,3 +84,13 @@ def test_bc_online_drift_merge_keeps_old_curves_and_flags_unfinished(tmp_path, m
                                            "online_frames": 50_000}
     assert (results / "bc_online_drift.png").stat().st_size > 1000
     sys.modules.pop("bc_online_drift", None)
+
+
+def test_tbc_lowest_success_after_first_reaching_the_level(monkeypatch):
+    monkeypatch.syspath_prepend(str(BENCH))
+    import tbc_vs_scratch as module
+
+    assert module._lowest_after([[0, 0.2], [10, 0.93], [20, 0.5], [30, 0.95]], 0.9) == 0.5
+    assert module._lowest_after([[0, 0.2], [10, 0.93]], 0.9) is None  # nothing after the crossing
+    assert module._lowest_after([[0, 0.2], [10, 0.8]], 0.9) is None  # never reached
+    sys.modules.pop("tbc_vs_scratch", None)
