@@ -446,6 +446,7 @@ def test_anchor_to_the_reference_policy():
     out["loss_anchor"].backward()
     assert _is_nonzero(_grads(loss, "actor_network")) and _is_zero(_grads(loss, "value_network"))
     assert (loss.reference_actor_params == ref_before).all()  # frozen: no gradient, no change
+    assert (batch == _batch()).all() and "action" in batch.keys()  # the input is not written
     assert "reference_actor_params" in "".join(loss.state_dict().keys())  # saved with checkpoints
     assert float(_loss(ac)(batch)["loss_anchor"]) == 0.0  # off by default
     with pytest.raises(RuntimeError, match="anchor_coef > 0"):

@@ -13,8 +13,9 @@
   weight ``w_t`` from a :class:`BCWeightSchedule` (constant, linear or exponential annealing).
 
 Without an ``"is_demo"`` entry (or with all of it ``False``) the loss is plain HER-DDPG and
-``loss_bc`` is 0. The total loss is ``loss_actor + loss_value + loss_bc`` (``+ loss_anchor`` with ``anchor_coef``); ``loss_value`` moves only
-the critic, ``loss_actor`` and ``loss_bc`` only the actor, so one backward over the sum is right.
+``loss_bc`` is 0. The total loss is ``loss_actor + loss_value + loss_bc + loss_anchor`` (``loss_anchor``
+is 0 unless ``anchor_coef > 0``); ``loss_value`` moves only the critic, the other three only the actor, so
+one backward over the sum is right.
 
 The 2019 TBC runs used ``actor_coef=0.001``, ``action_l2_coef=1.0``, ``bc_coef=0.0078`` with
 ``bc_reduction="sum"`` and the Q-filter on (batches of 128 agent + 128 demo rows).
@@ -596,8 +597,8 @@ class DDPGBCLoss(LossModule):
             loss_bc = weight * bc_rows.sum() / n_demo.clamp_min(1)
         if self.anchor_coef > 0:
             with torch.no_grad(), self.reference_actor_params.to_module(self.actor_network, preserve_module_state=False):
-                ref_action = self.actor_network(
-                    tensordict.select(*self.actor_in_keys, strict=False).detach().clone()
+                ref_action = self.actor_network(  # select() makes a new TensorDict: the input is not written
+                    tensordict.select(*self.actor_in_keys, strict=False).detach()
                 ).get(self.tensor_keys.action)
             anchor_rows = self.anchor_coef * weight * (policy_action - ref_action).pow(2).sum(-1)
             loss_anchor = anchor_rows if self.reduction == "none" else self._reduce_loss(anchor_rows, tensordict=tensordict)
@@ -605,11 +606,11 @@ class DDPGBCLoss(LossModule):
             loss_anchor = torch.zeros_like(q_pi) if self.reduction == "none" else q_pi.new_zeros(())
         with torch.no_grad():
             metadata = {
-                "loss_anchor": loss_anchor,
                 "bc_mask_fraction": (mask.sum() / n_demo.clamp_min(1)).to(q_pi.dtype),
                 "demo_fraction": (n_demo / max(demo.numel(), 1)).to(q_pi.dtype),
                 "bc_weight": torch.as_tensor(weight, dtype=q_pi.dtype),
             }
+        metadata["loss_anchor"] = loss_anchor  # a loss term (with its graph), returned beside the diagnostics
         return loss_actor, loss_bc, metadata
 
     @dispatch
