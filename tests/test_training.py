@@ -36,6 +36,10 @@ def test_config_validation():
         DDPGConfig("tbc/FetchPush-v0", replay_priority="td_error")
     with pytest.raises(ValueError, match="motion_clip"):
         DDPGConfig("tbc/FetchPush-v0", motion_clip=0.0)
+    with pytest.raises(ValueError, match="demo_her_ratio must be None or in"):
+        DDPGConfig("tbc/FetchPush-v0", demo_her_ratio=1.5)
+    with pytest.raises(ValueError, match="demo_her_ratio"):
+        DDPGConfig("tbc/FetchPush-v0", demo_her_ratio=True)
 
 
 def test_tiny_run_writes_outputs(tmp_path):
@@ -114,6 +118,24 @@ def _scripted_demo():
         rows.append((obs, action, r, nxt, term, done))
         obs = nxt
     return DemoSet(_to_transitions(rows), 1, 1, len(rows))
+
+
+def test_demo_her_ratio_sets_the_demo_buffers_relabelling(tmp_path, monkeypatch):
+    import tbc.training
+    from tbc.pipeline.tbc_training import train_tbc
+
+    demos = _scripted_demo()
+    goal = demos.transitions["desired_goal"][0]
+    buffers = {}
+    monkeypatch.setattr(tbc.training, "train_ddpg", lambda cfg, out, demo_buffer=None, **kw: demo_buffer)
+    for ratio in (None, 0.0):
+        cfg = DDPGConfig.from_dict({**TINY, "demo_batch_size": 64, "demo_her_ratio": ratio})
+        buffers[ratio] = train_tbc(cfg, demos, tmp_path / str(ratio), progress=False)
+    torch.manual_seed(0)
+    kept = buffers[0.0].sample()["desired_goal"].eq(goal).all(-1)
+    relabelled = buffers[None].sample()["desired_goal"].eq(goal).all(-1)
+    assert kept.all()  # demo_her_ratio=0: every demo row keeps the goal it was demonstrated for
+    assert (~relabelled).sum() > 0.5 * relabelled.numel()  # None: the agent's her_ratio (0.8) relabels them
 
 
 def test_bc_pretraining_clones_the_demos(tmp_path):

@@ -176,7 +176,8 @@ def train_tbc(config, demos: DemoSet, out_dir: str | Path, *, translator: Transl
         raise ValueError(f"a TBC run needs DDPGConfig.demo_batch_size > 0, got {config.demo_batch_size}")
     if config.guide_cycles and translator is None:
         raise ValueError("DDPGConfig.guide_cycles > 0 needs a translator")
-    buffer = make_demo_buffer(demos, batch_size=config.demo_batch_size, her_ratio=config.her_ratio)
+    her_ratio = config.her_ratio if config.demo_her_ratio is None else config.demo_her_ratio
+    buffer = make_demo_buffer(demos, batch_size=config.demo_batch_size, her_ratio=her_ratio)
     return train_ddpg(config, out_dir, demo_buffer=buffer, demo_frames=demos.student_steps,
                       guide=None if translator is None else translator.run, progress=progress, extend=extend,
                       stop_at_success=stop_at_success)

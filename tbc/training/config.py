@@ -27,6 +27,9 @@ class DDPGConfig:
         batch_size: Agent transitions per update.
         buffer_size: Agent replay capacity (transitions).
         her_ratio: Share of relabelled samples.
+        demo_her_ratio: Share of relabelled samples of the demo buffer (``None``: ``her_ratio``). ``0``
+            clones each demo action for the goal it was taken for, which suits demos kept only when they
+            succeeded; relabelled demo rows teach reaching wherever the demo's object went.
         gamma: Discount.
         actor_lr: Adam learning rate of the actor.
         critic_lr: Adam learning rate of the critic.
@@ -103,6 +106,7 @@ class DDPGConfig:
     batch_size: int = 256
     buffer_size: int = 1_000_000
     her_ratio: float = 0.8
+    demo_her_ratio: float | None = None
     gamma: float = 0.98
     actor_lr: float = 1e-3
     critic_lr: float = 1e-3
@@ -179,6 +183,10 @@ class DDPGConfig:
         for name in ("her_ratio", "polyak"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"DDPGConfig.{name} must be in [0, 1], got {getattr(self, name)!r}")
+        if self.demo_her_ratio is not None and (isinstance(self.demo_her_ratio, bool)
+                                                 or not isinstance(self.demo_her_ratio, (int, float))
+                                                 or not 0.0 <= self.demo_her_ratio <= 1.0):
+            raise ValueError(f"DDPGConfig.demo_her_ratio must be None or in [0, 1], got {self.demo_her_ratio!r}")
         if not 0.0 <= self.gamma < 1.0:
             raise ValueError(f"DDPGConfig.gamma must be in [0, 1), got {self.gamma!r}")
         if self.batch_size > self.buffer_size:
