@@ -94,3 +94,25 @@ def test_tbc_lowest_success_after_first_reaching_the_level(monkeypatch):
     assert module._lowest_after([[0, 0.2], [10, 0.93]], 0.9) is None  # nothing after the crossing
     assert module._lowest_after([[0, 0.2], [10, 0.8]], 0.9) is None  # never reached
     sys.modules.pop("tbc_vs_scratch", None)
+
+
+def test_bc_pretraining_keeps_the_successful_demo_episodes(monkeypatch):
+    import torch
+    from tensordict import TensorDict
+
+    from tbc.pipeline import DemoSet
+
+    monkeypatch.syspath_prepend(str(BENCH))
+    import bc_pretraining
+
+    T = 3
+    done = torch.tensor([False, False, True] * 3).unsqueeze(-1)
+    reward = torch.tensor([-1.0, -1.0, 0.0, -1.0, 0.0, -1.0, -1.0, -1.0, 0.0]).unsqueeze(-1)  # 1st, 3rd end solved
+    td = TensorDict({"action": torch.arange(3 * T, dtype=torch.float32).unsqueeze(-1),
+                     "next": {"done": done, "reward": reward}}, [3 * T])
+    kept = bc_pretraining.successful_episodes(DemoSet(td, 3, 5, 250))
+    assert (kept.episodes, kept.attempts, kept.student_steps) == (2, 5, 250)  # the costs stay those of all attempts
+    assert kept.transitions["action"].reshape(-1).tolist() == [0, 1, 2, 6, 7, 8]
+    with pytest.raises(ValueError, match="no demo episode succeeds"):
+        bc_pretraining.successful_episodes(DemoSet(td[3:6], 1, 1, 50))
+    sys.modules.pop("bc_pretraining", None)
