@@ -48,6 +48,32 @@ def _translator(teacher: str, student: str, task: str, model_path, translation: 
                             PairedAutoencoder.load(model_path), **options)
 
 
+def check_same_recipe(out: Path, cfg) -> None:
+    """Refuse a run whose config differs from its variant's other seeds in more than seed and frame budget.
+
+    A variant is one label in the result file, so its seeds must share one recipe. The BC schedule's length
+    (``bc_steps``) follows ``--frames``, so a new seed run with another ``--frames`` would silently train on
+    another schedule under the same label. Fields missing from an older run's ``config.json`` count as their
+    defaults.
+    """
+    import dataclasses
+
+    defaults = {f.name: f.default for f in dataclasses.fields(cfg) if f.default is not dataclasses.MISSING}
+    defaults.update({f.name: f.default_factory() for f in dataclasses.fields(cfg)
+                     if f.default_factory is not dataclasses.MISSING})
+    new = cfg.to_dict()
+    for other in sorted(out.parent.glob("seed*/config.json")):
+        if other.parent == out:
+            continue
+        old = {**defaults, **json.loads(other.read_text())}
+        old["hidden"] = list(old["hidden"])
+        diff = sorted(k for k in set(new) | set(old) if k not in ("seed", "total_frames") and old.get(k) != new.get(k))
+        if diff:
+            detail = ", ".join(f"{k}={old.get(k)!r} there, {new.get(k)!r} here" for k in diff)
+            raise ValueError(f"{out}: {other.parent.name} of the same variant was run with other settings ({detail}); "
+                             "give this run another --variant / --scratch-variant, or the same --frames and --set")
+
+
 def run_one(job: tuple) -> str:
     (kind, seed, teacher, student, task, model_path, frames, scratch_frames, common, overrides, variant, demo_set,
      extend_from, stop_at, scratch_variant, scratch_overrides, translation) = job
@@ -70,6 +96,7 @@ def run_one(job: tuple) -> str:
         demos = DemoSet.load(root / f"{demo_set}.pt")
         cfg = tbc_config(student_id, total_frames=extend_from or frames, seed=seed, **common, **overrides)
         cfg = dataclasses.replace(cfg, total_frames=frames)  # an extended run keeps its original BC schedule
+        check_same_recipe(out, cfg)
         translator = None
         if cfg.guide_cycles:
             translator = _translator(teacher, student, task, model_path, translation)  # the demos' translation
@@ -80,6 +107,7 @@ def run_one(job: tuple) -> str:
             scratch_frames = frames + DemoSet.load(root / "demos.pt").student_steps
         cfg = DDPGConfig.from_dict({"env_id": student_id, "seed": seed, "total_frames": scratch_frames, **common,
                                     **scratch_overrides})
+        check_same_recipe(out, cfg)
         train_ddpg(cfg, out, progress=False, stop_at_success=stop_at)
     return str(out)
 

@@ -116,3 +116,25 @@ def test_bc_pretraining_keeps_the_successful_demo_episodes(monkeypatch):
     with pytest.raises(ValueError, match="no demo episode succeeds"):
         bc_pretraining.successful_episodes(DemoSet(td[3:6], 1, 1, 50))
     sys.modules.pop("bc_pretraining", None)
+
+
+def test_tbc_vs_scratch_refuses_a_seed_with_another_recipe_under_the_same_variant(tmp_path, monkeypatch):
+    import dataclasses
+
+    monkeypatch.syspath_prepend(str(BENCH))
+    import tbc_vs_scratch
+
+    from tbc.training import DDPGConfig
+
+    variant = tmp_path / "tbc_x"
+    (variant / "seed0").mkdir(parents=True)
+    first = DDPGConfig("tbc/FetchPush-v0", seed=0, total_frames=100_000, bc_steps=16_000, bc_schedule="linear")
+    old = first.to_dict()
+    del old["anchor_coef"]  # a field an older run's config.json does not have counts as its default
+    (variant / "seed0" / "config.json").write_text(json.dumps(old))
+    same = dataclasses.replace(first, seed=3, total_frames=60_000)  # another seed and budget: the same recipe
+    tbc_vs_scratch.check_same_recipe(variant / "seed3", same)
+    tbc_vs_scratch.check_same_recipe(variant / "seed0", dataclasses.replace(first, bc_steps=8_000))  # itself: skipped
+    with pytest.raises(ValueError, match=r"seed0 of the same variant .*bc_steps=16000 there, 8000 here"):
+        tbc_vs_scratch.check_same_recipe(variant / "seed3", dataclasses.replace(same, bc_steps=8_000))
+    sys.modules.pop("tbc_vs_scratch", None)
