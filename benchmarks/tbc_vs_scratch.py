@@ -153,27 +153,38 @@ def merge(teacher: str, student: str, tasks: list[str]) -> dict:
                     unfinished.append(label)
                 if data["frames"]:
                     metrics[f"minutes_per_100k/{kind}/{env_id}/seed{seed}"] = run_minutes_per_100k(data)
+        # every metric from the merged curves (runs on disk and runs kept from earlier results alike), so a
+        # label's median covers all its seeds, and a ratio compares the seeds both kinds have
+        per_kind = _curves_by_kind(curves, env_id)
+        derived = ("steps_to_", "ratio_", "final_success/", "best_success/", "lowest_after_")
+        for key in [k for k in metrics if k.startswith(derived) and (f"{env_id}/" in k or k.endswith(env_id))]:
+            del metrics[key]  # recomputed below from the merged curves
         for level in (0.5, 0.8, 0.9):
+            hits = {kind: {seed: steps_to(c, level) for seed, c in runs.items()} for kind, runs in per_kind.items()}
             med = {}
-            for kind, runs in per_kind.items():
-                hits = [steps_to(d["curve"], level) for _, d in runs]
-                for (seed, _), h in zip(runs, hits, strict=True):
+            for kind, by_seed in hits.items():
+                for seed, h in by_seed.items():
                     if h is not None:
                         metrics[f"steps_to_{level}/{kind}/{env_id}/seed{seed}"] = h
-                if runs and all(h is not None for h in hits):
-                    med[kind] = float(np.median(hits))
+                if by_seed and all(h is not None for h in by_seed.values()):
+                    med[kind] = float(np.median(list(by_seed.values())))
                     metrics[f"steps_to_{level}/{kind}/{env_id}/median"] = med[kind]
             for kind in med:
                 base = _baseline(kind, per_kind)
-                if base is not None and base in med:
+                if base is None or base not in hits:
+                    continue
+                common = sorted(set(hits[kind]) & set(hits[base]))
+                if common and all(hits[k][seed] is not None for k in (kind, base) for seed in common):
                     name = "" if kind == "tbc" else f"{kind}/"
-                    metrics[f"ratio_steps_to_{level}/{name}{env_id}"] = round(med[kind] / med[base], 3)
+                    ratio = np.median([hits[kind][k] for k in common]) / np.median([hits[base][k] for k in common])
+                    metrics[f"ratio_steps_to_{level}/{name}{env_id}"] = round(float(ratio), 3)
+                    metrics[f"ratio_seeds/{name}{env_id}"] = len(common)
         for kind, runs in per_kind.items():
             if runs:
-                metrics[f"final_success/{kind}/{env_id}/median"] = float(np.median([d["curve"][-1][1] for _, d in runs]))
+                metrics[f"final_success/{kind}/{env_id}/median"] = float(np.median([c[-1][1] for c in runs.values()]))
                 metrics[f"best_success/{kind}/{env_id}/median"] = float(
-                    np.median([max(y for _, y in d["curve"]) for _, d in runs]))
-                lows = {seed: _lowest_after(d["curve"], 0.9) for seed, d in runs}
+                    np.median([max(y for _, y in c) for c in runs.values()]))
+                lows = {seed: _lowest_after(c, 0.9) for seed, c in runs.items()}
                 for seed, low in lows.items():
                     if low is not None:
                         metrics[f"lowest_after_0.9/{kind}/{env_id}/seed{seed}"] = low
@@ -183,6 +194,17 @@ def merge(teacher: str, student: str, tasks: list[str]) -> dict:
                  extra={"distance_curves": dist, "demos": demo_info, "unfinished": unfinished})
     _plot(curves, dist, RESULTS / "tbc.png")
     return metrics
+
+
+def _curves_by_kind(curves: dict, env_id: str) -> dict[str, dict[int, list]]:
+    """``{kind: {seed: curve}}`` of the labels ``<kind>/<env_id>/seed<k>`` in ``curves``."""
+    out: dict[str, dict[int, list]] = {}
+    tail = f"/{env_id}/seed"
+    for label, curve in curves.items():
+        head, sep, seed = label.rpartition(tail)
+        if sep and head and "/" not in head and seed.isdigit():
+            out.setdefault(head, {})[int(seed)] = curve
+    return {kind: dict(sorted(runs.items())) for kind, runs in sorted(out.items())}
 
 
 def _lowest_after(curve: list, level: float) -> float | None:

@@ -138,3 +138,31 @@ def test_tbc_vs_scratch_refuses_a_seed_with_another_recipe_under_the_same_varian
     with pytest.raises(ValueError, match=r"seed0 of the same variant .*bc_steps=16000 there, 8000 here"):
         tbc_vs_scratch.check_same_recipe(variant / "seed3", dataclasses.replace(same, bc_steps=8_000))
     sys.modules.pop("tbc_vs_scratch", None)
+
+
+def test_tbc_merge_medians_cover_kept_curves_and_ratios_compare_common_seeds(tmp_path, monkeypatch):
+    monkeypatch.syspath_prepend(str(BENCH))
+    import _common
+    import tbc_vs_scratch as module
+
+    results, runs = tmp_path / "results", tmp_path / "runs"
+    results.mkdir()
+    for mod in (_common, module):
+        monkeypatch.setattr(mod, "RESULTS", results)
+    monkeypatch.setattr(module, "RUNS", runs)
+    monkeypatch.setattr(module, "_plot", lambda curves, dist, path: None)
+    env = "tbc/YumiConstrainedPush-v0"
+    old = {"curves": {f"scratch_p/{env}/seed0": [[0, 0.1], [100, 0.95]],  # runs no longer on disk
+                      f"scratch_p/{env}/seed1": [[0, 0.1], [200, 0.95]]},
+           "metrics": {f"steps_to_0.9/scratch_p/{env}/median": 400.0, f"ratio_steps_to_0.9/tbc_x_p/{env}": 9.0},
+           "seeds": [0, 1]}
+    (results / "tbc.json").write_text(json.dumps(old))
+    root = runs / "fetch_to_yumiconstrained" / "Push"
+    _run(root / "scratch_p" / "seed2", [[0, 0.1], [400, 0.95]])
+    for seed in (0, 1):
+        _run(root / "tbc_x_p" / f"seed{seed}", [[50, 0.95]])
+    metrics = module.merge("Fetch", "YumiConstrained", ["Push"])
+    assert metrics[f"steps_to_0.9/scratch_p/{env}/median"] == 200.0  # seeds 0, 1 (kept) and 2 (on disk)
+    assert metrics[f"ratio_steps_to_0.9/tbc_x_p/{env}"] == round(50 / 150, 3)  # against scratch seeds 0 and 1 only
+    assert metrics[f"ratio_seeds/tbc_x_p/{env}"] == 2
+    sys.modules.pop("tbc_vs_scratch", None)
