@@ -139,14 +139,12 @@ def merge(teacher: str, student: str, tasks: list[str]) -> dict:
         kind_dirs = {p.name: p for p in sorted(root.glob("*")) if p.is_dir()}
         if "scratch" not in kind_dirs:  # scratch does not depend on the teacher: take the student's own runs
             kind_dirs.update({p.name: p for p in sorted(RUNS.glob(f"*_to_{student.lower()}/{task}/scratch"))[:1]})
-        per_kind: dict[str, list] = {kind: [] for kind in kind_dirs}
-        for kind in per_kind:
-            for seed, run, data in seed_runs(kind_dirs[kind]):
+        for kind, folder in kind_dirs.items():
+            for seed, run, data in seed_runs(folder):
                 seeds.add(seed)
                 label = f"{kind}/{env_id}/seed{seed}"
                 curves[label] = data["curve"]
                 dist[label] = _distance_curve(run)
-                per_kind[kind].append((seed, data))
                 if label in unfinished:
                     unfinished.remove(label)
                 if not data.get("finished"):
