@@ -56,17 +56,11 @@ def check_same_recipe(out: Path, cfg) -> None:
     another schedule under the same label. Fields missing from an older run's ``config.json`` count as their
     defaults.
     """
-    import dataclasses
-
-    defaults = {f.name: f.default for f in dataclasses.fields(cfg) if f.default is not dataclasses.MISSING}
-    defaults.update({f.name: f.default_factory() for f in dataclasses.fields(cfg)
-                     if f.default_factory is not dataclasses.MISSING})
     new = cfg.to_dict()
     for other in sorted(out.parent.glob("seed*/config.json")):
         if other.parent == out:
             continue
-        old = {**defaults, **json.loads(other.read_text())}
-        old["hidden"] = list(old["hidden"])
+        old = type(cfg).from_dict(json.loads(other.read_text())).to_dict()  # as the trainer reads a saved config
         diff = sorted(k for k in set(new) | set(old) if k not in ("seed", "total_frames") and old.get(k) != new.get(k))
         if diff:
             detail = ", ".join(f"{k}={old.get(k)!r} there, {new.get(k)!r} here" for k in diff)
