@@ -95,3 +95,67 @@ def test_via_prob_errors():
         make_teacher(gym.make("tbc/FetchPickAndPlace-v0"), via_prob=1.5)
     with pytest.raises(ValueError, match="no via-point phase"):
         make_teacher(gym.make("tbc/FetchPush-v0"), via_prob=0.5)
+
+
+def test_touches_are_shared_by_twin_teachers_and_stop_at_each_robots_table():
+    fetch = gym.make("tbc/FetchPickAndPlace-v0")
+    yumi = gym.make("tbc/YumiConstrainedPickAndPlace-v0")
+    tf, ty = make_teacher(fetch, seed=5, touch_prob=1.0), make_teacher(yumi, seed=5, touch_prob=1.0)
+    for ep in range(3):
+        obs_y, _ = yumi.reset(seed=100 + ep)
+        obs_f, _ = fetch.reset(seed=100 + ep, options={"task": yumi.unwrapped.task.spec})
+        tf.act(obs_f, first=True)
+        ty.act(obs_y, first=True)
+        point_f = tf._memory["touch_point"][0] - tf.top
+        np.testing.assert_allclose(point_f, ty._memory["touch_point"][0] - ty.top, atol=1e-9)
+        obj_xy = fetch.unwrapped.task.spec.object_pos[:2]
+        assert np.linalg.norm(point_f[:2] - obj_xy) >= tf.touch_clearance - 1e-9
+        assert np.all(np.abs(point_f[:2]) <= tf.touch_range + 1e-9)
+        lowest, lowered = np.inf, 0
+        for _ in range(49):
+            obs_f, r, *_ = fetch.step(tf.act(obs_f))
+            if tf.phase(0) == "via_lower":
+                lowered += 1
+                lowest = min(lowest, fetch.unwrapped.robot.grip_pos(fetch.unwrapped.data)[2] - tf.top[2])
+        # the table stops the gripper above its target (1.5 cm under the table top); the task still gets done
+        assert lowered >= tf.touch_dwell and 0.0 < lowest < 0.03, (lowered, lowest)
+        assert r == 0.0
+
+
+def test_touches_leave_the_via_points_of_a_seed_unchanged():
+    env = gym.make("tbc/FetchPickAndPlace-v0")
+    plain, touching = make_teacher(env, seed=7, via_prob=0.5), make_teacher(env, seed=7, via_prob=0.5, touch_prob=0.5)
+    touched = 0
+    for ep in range(8):
+        obs, _ = env.reset(seed=ep)
+        plain.act(obs, first=True)
+        touching.act(obs, first=True)
+        if touching._memory["touch_on"][0]:
+            touched += 1
+            assert touching.via_target(0, obs["observation"][3:6])[2] < touching.top[2]  # a table point
+        else:
+            np.testing.assert_array_equal(plain._memory["via"][0], touching._memory["via"][0])
+            assert plain._memory["via_on"][0] == touching._memory["via_on"][0]
+    assert 0 < touched < 8
+    with pytest.raises(ValueError, match="touch_prob"):
+        make_teacher(env, touch_prob=2.0)
+    with pytest.raises(ValueError, match="no via-point phase"):
+        make_teacher(gym.make("tbc/FetchPush-v0"), touch_prob=0.5)
+
+
+@pytest.mark.parametrize("env_id", ["tbc/FetchPickAndPlaceButton-v0", "tbc/YumiConstrainedPickAndPlaceButton-v0"])
+def test_press_dwell_keeps_pressing_after_the_object_appeared(env_id):
+    env = gym.make(env_id)
+    pressing_after = {}
+    for dwell in (0, 4):
+        teacher = make_teacher(env, press_dwell=dwell)
+        obs, _ = env.reset(seed=3)
+        n = 0
+        for t in range(80):
+            obs, r, *_ = env.step(teacher.act(obs, first=t == 0))
+            n += env.unwrapped.task.pressed and teacher.phase(0) == "press"
+        pressing_after[dwell] = n
+    # the step that pressed still shows the press phase; with a dwell, four more follow it
+    assert pressing_after[0] == 1 and pressing_after[4] == 5, pressing_after
+    with pytest.raises(ValueError, match="press_dwell"):
+        make_teacher(env, press_dwell=-1)

@@ -144,3 +144,28 @@ def test_hold_validation():
     with pytest.raises(ValueError, match="hold needs the CrossDecode parts"):
         Translator(tr.teacher_env, tr.teacher, tr.student_env, tr.cross_decode, tr.tracker,
                    hold=(("hold",), ("nope",)))
+
+
+def test_parked_at_start_shows_the_translation_the_object_where_it_will_appear():
+    torch.manual_seed(0)
+    ae = PairedAutoencoder(28, 28)
+    ae.fit_scalers(torch.randn(64, 28), torch.randn(64, 28))
+    tr = build_translator("tbc/FetchPickAndPlaceButton-v0", "tbc/FetchPickAndPlaceButton-v0", ae,
+                          parked_at_start=True, press_dwell=2)
+    assert tr.teacher.press_dwell == 2
+    u = tr.teacher_env.unwrapped
+    obs, _ = tr.teacher_env.reset(seed=5)
+    assert not u.task.pressed and obs["achieved_goal"][2] < u.robot.table_top_center[2] - 0.1  # parked
+    view = tr._translation_view(obs)
+    start = u.robot.to_world(u.task.start_pose()[0])
+    np.testing.assert_allclose(view["achieved_goal"], start, atol=1e-6)
+    np.testing.assert_allclose(view["observation"][3:6], start, atol=1e-6)  # Fetch: object position
+    np.testing.assert_array_equal(view["observation"][0:3], obs["observation"][0:3])  # the robot as it is
+    assert obs["achieved_goal"][2] < u.robot.table_top_center[2] - 0.1  # the teacher's own view is untouched
+    # once the object is out, the translation sees the real observation
+    u.task.pressed = True
+    assert tr._translation_view(obs) is obs
+    ep = tr.run(seed=5)
+    assert ep.steps == 80
+    with pytest.raises(ValueError, match="parked_at_start"):
+        build_translator("tbc/FetchPickAndPlace-v0", "tbc/FetchPickAndPlaceSphere-v0", ae, parked_at_start=True)

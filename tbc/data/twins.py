@@ -59,6 +59,9 @@ class TwinConfig:
         via_prob: Share of twin episodes in which both teachers first visit the same random via point
             low beside the object (see :class:`~tbc.teachers.ScriptedTeacher`): proxy data that also
             covers the gripper-beside-the-object states of pushing.
+        touch_prob: Share of twin episodes in which both teachers first touch the table at the same random
+            point, each until its own table stops it (see :class:`~tbc.teachers.ScriptedTeacher`): proxy
+            data for the contact heights of pressing (the button task).
         max_attempts: Give up after this many attempts (guards against a task nobody solves).
         teacher_kwargs: Keyword arguments of the teacher env (``gym.make(teacher_id, **teacher_kwargs)``),
             e.g. ``{"robot_kwargs": {"start_height": (0.0, 0.2)}}`` for Fetch start heights that cover
@@ -80,6 +83,7 @@ class TwinConfig:
     spec_from: str = "student"
     teacher_noise: float = 0.0
     via_prob: float = 0.0
+    touch_prob: float = 0.0
     max_attempts: int | None = None
     teacher_kwargs: dict[str, Any] = field(default_factory=dict)
     student_kwargs: dict[str, Any] = field(default_factory=dict)
@@ -99,6 +103,9 @@ class TwinConfig:
         if isinstance(self.via_prob, bool) or not isinstance(self.via_prob, (int, float)) \
                 or not 0.0 <= self.via_prob <= 1.0:
             raise ValueError(f"TwinConfig.via_prob must be a number in [0, 1], got {self.via_prob!r}")
+        if isinstance(self.touch_prob, bool) or not isinstance(self.touch_prob, (int, float)) \
+                or not 0.0 <= self.touch_prob <= 1.0:
+            raise ValueError(f"TwinConfig.touch_prob must be a number in [0, 1], got {self.touch_prob!r}")
         if self.max_attempts is not None and (
             isinstance(self.max_attempts, bool) or not isinstance(self.max_attempts, int)
             or self.max_attempts < self.n_episodes
@@ -219,7 +226,9 @@ def _chunk_setup(config: TwinConfig, chunk: int) -> tuple[dict[str, Any], dict[s
                            "student": gym.make(config.student_id, **config.student_kwargs)}
     envs = _ENV_CACHE[key]
     teachers = {k: make_teacher(e, noise=config.teacher_noise, seed=config.seed + chunk,
-                                **({"via_prob": config.via_prob} if config.via_prob else {})) for k, e in envs.items()}
+                                **({"via_prob": config.via_prob} if config.via_prob else {}),
+                                **({"touch_prob": config.touch_prob} if config.touch_prob else {}))
+                for k, e in envs.items()}
     return envs, teachers, envs[config.spec_from].unwrapped
 
 

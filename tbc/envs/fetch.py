@@ -160,6 +160,9 @@ class FetchRobot(Robot):
     def grip_pos(self, data: mujoco.MjData) -> np.ndarray:
         return data.site_xpos[self._grip_site]
 
+    def commanded_displacement(self, action: np.ndarray) -> np.ndarray:
+        return np.clip(np.asarray(action[:3], dtype=np.float64), -1.0, 1.0) * self.pos_scale
+
     def finger_opening(self, data: mujoco.MjData) -> float:
         """Sum of the two finger slides (each finger's distance from the centre), as the 2019 code used."""
         return float(data.qpos[self._finger_qpos].sum())

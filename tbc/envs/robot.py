@@ -106,6 +106,11 @@ class Robot(ABC):
     def grip_pos(self, data: mujoco.MjData) -> np.ndarray:
         """World position of the grasp point (gripper, grasp centre or palm)."""
 
+    def commanded_displacement(self, action: np.ndarray) -> np.ndarray | None:
+        """World-frame motion of the grasp point that ``action`` commands for one step, for robots whose
+        action is a Cartesian displacement re-centred on the gripper every step (``None`` otherwise)."""
+        return None
+
     @abstractmethod
     def robot_geom_mask(self, model: mujoco.MjModel) -> np.ndarray:
         """Boolean mask over ``model.ngeom``: True for geoms that belong to the robot."""

@@ -58,6 +58,18 @@ class Translator:
             teacher is in one of ``phases`` (its scripted "task done, stay" phase), the student keeps the
             targets ``target_keys`` of the last step before, instead of following the teacher's backing
             off, which drags an object the student pinches or pushes away from the goal again.
+        parked_at_start: For tasks whose object waits parked out of reach until something happens (the
+            button task): while the teacher's object is parked, the translation (encoder input and anchor)
+            sees it at the pose where it will appear, the episode's start pose, known to both simulators.
+            A parked object (0.1 m under the table) lies far outside the proxy data the shared space
+            learnt from; the teacher itself still acts on its real observation.
+        blocked: ``None`` or ``(phases, position_keys)``: while the teacher is in one of ``phases``, the
+            part of its commanded motion that its scene blocked this step (commanded grasp-point
+            displacement minus the displacement it made: a surface it presses on) is added to the
+            student's position targets. A translated *state* at a contact tells the student where the
+            teacher is, not that it pushes; a P-controller tracking it stops short of the surface. Needs
+            a teacher robot whose actions are Cartesian displacements
+            (:meth:`~tbc.envs.robot.Robot.commanded_displacement`).
 
     Example:
         See :func:`build_translator`.
@@ -65,7 +77,9 @@ class Translator:
 
     def __init__(self, teacher_env: Any, teacher: Any, student_env: Any, cross_decode: Any, tracker: Any,
                  anchor: tuple[str, tuple[str, ...]] | None = None,
-                 hold: tuple[tuple[str, ...], tuple[str, ...]] | None = None) -> None:
+                 hold: tuple[tuple[str, ...], tuple[str, ...]] | None = None,
+                 parked_at_start: bool = False,
+                 blocked: tuple[tuple[str, ...], tuple[str, ...]] | None = None) -> None:
         self.teacher_env, self.teacher = teacher_env, teacher
         self.student_env, self.cross_decode, self.tracker = student_env, cross_decode, tracker
         if anchor is not None:
@@ -84,6 +98,41 @@ class Translator:
             if missing:
                 raise ValueError(f"hold needs the CrossDecode parts {missing}; it has {sorted(cross_decode.parts)}")
         self.hold = hold
+        if parked_at_start and not hasattr(teacher_env.unwrapped.task, "start_pose"):
+            raise ValueError(f"parked_at_start needs a task that parks its object (with start_pose()); "
+                             f"{type(teacher_env.unwrapped.task).__name__} has none")
+        self.parked_at_start = bool(parked_at_start)
+        if blocked is not None:
+            phases, keys = blocked
+            unknown = [p for p in phases if p not in getattr(teacher, "phases", ())]
+            if unknown:
+                raise ValueError(f"blocked phases {unknown} are not phases of {type(teacher).__name__}: "
+                                 f"{getattr(teacher, 'phases', ())}")
+            missing = [k for k in keys if k not in cross_decode.parts]
+            if missing:
+                raise ValueError(f"blocked needs the CrossDecode parts {missing}; it has {sorted(cross_decode.parts)}")
+            t_robot = teacher_env.unwrapped.robot
+            if t_robot.commanded_displacement(np.zeros(t_robot.action_dim)) is None:
+                raise ValueError(f"blocked needs a teacher whose actions are Cartesian displacements; "
+                                 f"{type(t_robot).__name__} has no commanded_displacement")
+        self.blocked = blocked
+
+    def _translation_view(self, t_obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """The teacher observation the translation sees (the parked object shown at its start pose)."""
+        u = self.teacher_env.unwrapped
+        if not self.parked_at_start or u.task.pressed:
+            return t_obs
+        from gymnasium_robotics.utils.rotations import quat2euler
+
+        from tbc.envs.robot import ObjectState
+
+        pos_table, quat = u.task.start_pose()
+        pos = u.robot.to_world(pos_table)
+        state = ObjectState(pos=pos, euler=quat2euler(quat), velp=np.zeros(3), velr=np.zeros(3))
+        view = dict(t_obs)
+        view["observation"] = u.robot.observe(u.model, u.data, state).astype(t_obs["observation"].dtype)
+        view["achieved_goal"] = pos.astype(t_obs["achieved_goal"].dtype)
+        return view
 
     @torch.no_grad()
     def run(self, seed: int, spec: Any = None) -> TranslatedEpisode:
@@ -104,19 +153,30 @@ class Translator:
         previous: dict[str, torch.Tensor] | None = None
         while not s_done:
             # the teacher moves first; the student tracks the translation of the state it reached
+            residual = None
             if not t_done:
-                t_obs, _, t_term, t_trunc, _ = t_env.step(self.teacher.act(t_obs, first=first))
+                tu = t_env.unwrapped
+                t_grip = tu.robot.grip_pos(tu.data).copy()
+                t_action = self.teacher.act(t_obs, first=first)
+                t_obs, _, t_term, t_trunc, _ = t_env.step(t_action)
                 t_done = t_term or t_trunc
-            td_t = TensorDict({k: torch.as_tensor(v).unsqueeze(0) for k, v in t_obs.items()}, [1])
+                if self.blocked is not None:
+                    residual = t_grip + tu.robot.commanded_displacement(t_action) - tu.robot.grip_pos(tu.data)
+            t_view = self._translation_view(t_obs)
+            td_t = TensorDict({k: torch.as_tensor(v).unsqueeze(0) for k, v in t_view.items()}, [1])
             self.cross_decode(td_t)
             td_s = TensorDict({k: torch.as_tensor(v).unsqueeze(0) for k, v in s_obs.items()}, [1])
             for key in self.cross_decode.parts:
                 td_s.set(key, td_t.get(key))
             if self.anchor is not None:
-                self._anchor_on_teacher_object(td_s, t_obs)
+                self._anchor_on_teacher_object(td_s, t_view)
             phase = self.teacher.phase(0) if has_phases else None
             if phase is not None:
                 phases.append(phase)
+            if residual is not None and phase in self.blocked[0]:
+                push = torch.as_tensor(residual, dtype=torch.float32)
+                for key in self.blocked[1]:
+                    td_s.set(key, td_s.get(key) + push)
             if self.hold is not None:
                 hold_phases, keys = self.hold
                 if phase in hold_phases:
@@ -174,14 +234,20 @@ def _to_transitions(rows: list) -> TensorDict:
 
 
 def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: float | None = None,
-                     anchor: bool = False, hold: bool = False, squeeze_below: float | None = None) -> Translator:
+                     anchor: bool = False, hold: bool = False, squeeze_below: float | None = None,
+                     parked_at_start: bool = False, press_dwell: int = 0,
+                     blocked_phases: tuple[str, ...] = ()) -> Translator:
     """A :class:`Translator` for two env ids and a trained paired autoencoder (teacher = robot a).
 
     ``gain`` overrides the tracking controller's default gain; ``anchor=True`` makes the translation
     object-anchored; ``hold=True`` keeps the student's targets while the teacher is in its ``"hold"``
     phase (see :class:`Translator`); ``squeeze_below`` (metres, YuMi-constrained students only) makes the
     tracker squeeze whenever the decoded gap is below it (see
-    :class:`~tbc.controllers.tracking.YumiConstrainedTracker`).
+    :class:`~tbc.controllers.tracking.YumiConstrainedTracker`); ``parked_at_start`` shows the translation a
+    parked object at its start pose (see :class:`Translator`); ``press_dwell`` makes the teacher keep
+    pressing the button that many steps after its object appeared (see :class:`~tbc.teachers.ScriptedTeacher`);
+    ``blocked_phases`` (e.g. ``("press",)``) adds the blocked part of the teacher's command to the student's
+    position targets in those phases (``blocked`` of :class:`Translator`).
 
     Example:
         >>> import torch
@@ -223,6 +289,8 @@ def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: floa
             raise ValueError(f"squeeze_below is an option of the YumiConstrained tracker, not of {robot!r}")
         kwargs["squeeze_below"] = squeeze_below
     tracker = trackers[robot](**kwargs)
-    teacher = make_teacher(teacher_env)
+    teacher = make_teacher(teacher_env, **({"press_dwell": press_dwell} if press_dwell else {}))
     hold_spec = (("hold",), tuple(tracker_parts(robot))) if hold else None
-    return Translator(teacher_env, teacher, student_env, decode, tracker, anchor=anchor_spec, hold=hold_spec)
+    blocked_spec = (tuple(blocked_phases), object_anchor_parts(robot)[1]) if blocked_phases else None
+    return Translator(teacher_env, teacher, student_env, decode, tracker, anchor=anchor_spec, hold=hold_spec,
+                      parked_at_start=parked_at_start, blocked=blocked_spec)

@@ -30,6 +30,16 @@ class ScriptedTeacher(TensorDictModuleBase):
             low beside the object, as when pushing). Offsets come from their own generator seeded by
             ``seed``, one draw per episode, so two teachers with the same seed (a twin pair) visit the
             same table-frame offsets. Only teachers with ``supports_via`` accept ``via_prob > 0``.
+        touch_prob: Share of episodes that first *touch the table*: the closed gripper is lowered onto a
+            random table point (table frame, within ``touch_range`` of the table centre and at least
+            ``touch_clearance`` from the object) until the table stops it, stays there ``touch_dwell``
+            steps, then the task proper starts. Proxy data for the contact heights of pressing (the
+            button task): twin teachers touch the same table point, each at its own contact height.
+            Points come from a third generator seeded by ``seed``, drawn only when ``touch_prob > 0``
+            (datasets without touches are unchanged); a touching episode visits no via point.
+        press_dwell: Button task: steps the teacher keeps pressing after the object appeared (default 0:
+            it leaves at once). A translated student lags its teacher by a few steps; a short press
+            leaves it no time to follow.
 
     Example:
         >>> import gymnasium as gym
@@ -50,10 +60,17 @@ class ScriptedTeacher(TensorDictModuleBase):
     via_distance = (0.035, 0.09)
     via_height = (0.0, 0.03)
     via_max_steps = 20
+    #: touches: table-frame half-width of the square they are drawn in [m], least distance from the object
+    #: [m], target depth below the table top [m] (the table stops the gripper), steps kept at contact
+    touch_range = 0.12
+    touch_clearance = 0.07
+    touch_depth = 0.015
+    touch_dwell = 3
     in_keys = ["observation", "desired_goal", "step_count"]
     out_keys = ["action", "teacher_phase"]
 
-    def __init__(self, env: Any, *, noise: float = 0.0, seed: int | None = None, via_prob: float = 0.0) -> None:
+    def __init__(self, env: Any, *, noise: float = 0.0, seed: int | None = None, via_prob: float = 0.0,
+                 touch_prob: float = 0.0, press_dwell: int = 0) -> None:
         super().__init__()
         if noise < 0:
             raise ValueError(f"noise must be >= 0, got {noise!r}")
@@ -61,6 +78,10 @@ class ScriptedTeacher(TensorDictModuleBase):
             raise ValueError(f"via_prob must be a number in [0, 1], got {via_prob!r}")
         if via_prob > 0 and not self.supports_via:
             raise ValueError(f"{type(self).__name__} has no via-point phase: via_prob must be 0, got {via_prob!r}")
+        if isinstance(touch_prob, bool) or not isinstance(touch_prob, (int, float)) or not 0.0 <= touch_prob <= 1.0:
+            raise ValueError(f"touch_prob must be a number in [0, 1], got {touch_prob!r}")
+        if touch_prob > 0 and not self.supports_via:
+            raise ValueError(f"{type(self).__name__} has no via-point phase: touch_prob must be 0, got {touch_prob!r}")
         u = getattr(env, "unwrapped", env)
         self.robot, self.task = u.robot, u.task
         self.top = np.asarray(u.robot.table_top_center, dtype=np.float64)
@@ -69,6 +90,11 @@ class ScriptedTeacher(TensorDictModuleBase):
         self._rng = np.random.default_rng(seed)
         self.via_prob = float(via_prob)
         self._via_rng = np.random.default_rng(None if seed is None else [int(seed), 0x7669])
+        self.touch_prob = float(touch_prob)
+        if isinstance(press_dwell, bool) or not isinstance(press_dwell, int) or press_dwell < 0:
+            raise ValueError(f"press_dwell must be an int >= 0, got {press_dwell!r}")
+        self.press_dwell = press_dwell
+        self._touch_rng = np.random.default_rng(None if seed is None else [int(seed), 0x746F7563])
         self._phase = np.zeros(0, dtype=np.int64)
         self._memory: dict[str, np.ndarray] = {}
 
@@ -123,38 +149,81 @@ class ScriptedTeacher(TensorDictModuleBase):
         return td
 
     def _draw_via(self, mask: np.ndarray, obs: np.ndarray) -> None:
-        """Per new episode: whether it visits a via point, and the point's offset from the object."""
+        """Per new episode: whether it visits a via point (or touches the table), and the point's offset."""
         b = mask.shape[0]
         if "via" not in self._memory:
             self._memory["via"] = np.zeros((b, 3))
             self._memory["via_on"] = np.zeros(b, dtype=bool)
+            self._memory["touch_on"] = np.zeros(b, dtype=bool)
+            self._memory["touch_z"] = np.zeros(b)
+            self._memory["touch_point"] = np.zeros((b, 3))
+            self._memory["touch_still"] = np.zeros(b, dtype=np.int64)
+        self._memory["touch_on"][mask] = False
+        self._memory["touch_still"][mask] = 0
         if not self.via_prob:
             self._memory["via_on"][mask] = False
+        else:
+            for i in np.flatnonzero(mask):  # always four draws per episode: twin teachers stay in step
+                u, angle, dist, height = self._via_rng.random(4)
+                lo, hi = self.via_distance
+                zlo, zhi = self.via_height
+                r = lo + (hi - lo) * dist
+                self._memory["via_on"][i] = u < self.via_prob
+                self._memory["via"][i] = [r * np.cos(2 * np.pi * angle), r * np.sin(2 * np.pi * angle),
+                                          zlo + (zhi - zlo) * height]
+        if self.touch_prob:
+            for i in np.flatnonzero(mask):
+                self._draw_touch(i, self._object_position(obs[i]))
+
+    def _draw_touch(self, i: int, obj: np.ndarray) -> None:
+        """Env ``i``'s touch: whether it happens, and a table point at least ``touch_clearance`` from the object."""
+        obj_xy = (obj - self.top)[:2]
+        on = bool(self._touch_rng.random() < self.touch_prob)
+        xy = None
+        for _ in range(32):  # always 1 + 64 draws per episode: twin teachers stay in step
+            cand = (2.0 * self._touch_rng.random(2) - 1.0) * self.touch_range
+            if xy is None and np.linalg.norm(cand - obj_xy) >= self.touch_clearance:
+                xy = cand
+        if not on or xy is None:
             return
-        for i in np.flatnonzero(mask):  # always four draws per episode: twin teachers stay in step
-            u, angle, dist, height = self._via_rng.random(4)
-            lo, hi = self.via_distance
-            zlo, zhi = self.via_height
-            r = lo + (hi - lo) * dist
-            self._memory["via_on"][i] = u < self.via_prob
-            self._memory["via"][i] = [r * np.cos(2 * np.pi * angle), r * np.sin(2 * np.pi * angle),
-                                      zlo + (zhi - zlo) * height]
+        self._memory["touch_on"][i] = self._memory["via_on"][i] = True
+        self._memory["touch_point"][i] = np.r_[self.top[:2] + xy, self.top[2] - self.touch_depth]
+        self._memory["touch_z"][i] = np.inf
+
+    def _object_position(self, obs: np.ndarray) -> np.ndarray:
+        """World position of the object in one observation (override where it is not at ``obs[3:6]``)."""
+        return obs[3:6]
 
     def via_target(self, i: int, obj: np.ndarray) -> np.ndarray | None:
-        """Env ``i``'s via point (world frame) if its episode visits one, else ``None``."""
+        """Env ``i``'s via point (world frame; for a touch, the table point) if its episode visits one, else ``None``."""
         if not self._memory.get("via_on", np.zeros(i + 1, dtype=bool))[i]:
             return None
+        if self._memory["touch_on"][i]:
+            return self._memory["touch_point"][i].copy()
         return obj + self._memory["via"][i]
 
     def _via_progress(self, i: int, pos: np.ndarray, obj: np.ndarray) -> tuple[np.ndarray, bool] | None:
         """One step of env ``i``'s via-point visit: ``(via point, lowering)``, or ``None`` once it is over.
 
-        The visit ends when the lowered gripper (``pos``) is at the point's height, or after ``via_max_steps``.
+        The visit ends when the lowered gripper (``pos``) is at the point's height, or after ``via_max_steps``;
+        a touch ends once the gripper has stopped sinking (the table holds it) for ``touch_dwell`` steps.
         """
         via = self.via_target(i, obj)
         mem = self._memory
         mem["count"][i] += 1
         lowering = self._in_phase(i) == "via_lower"
+        touch = bool(mem["touch_on"][i])
+        if touch:
+            if lowering:
+                sinking = mem["touch_z"][i] - pos[2] > 0.002 or pos[2] > self.top[2] + 0.04
+                mem["touch_z"][i] = pos[2]
+                mem["touch_still"][i] = 0 if sinking else mem["touch_still"][i] + 1
+            done = lowering and mem["touch_still"][i] >= self.touch_dwell
+            if done or mem["count"][i] > self.via_max_steps + self.touch_dwell:
+                mem["count"][i] = 0
+                mem["via_on"][i] = mem["touch_on"][i] = False
+                return None
+            return via, lowering
         if lowering and abs(via[2] - pos[2]) < 0.008 or mem["count"][i] > self.via_max_steps:
             mem["count"][i] = 0
             mem["via_on"][i] = False
@@ -162,6 +231,15 @@ class ScriptedTeacher(TensorDictModuleBase):
         return via, lowering
 
     # -- for subclasses ----------------------------------------------------------------------
+    def _pressing_on(self, i: int) -> bool:
+        """Button task, once the object appeared: whether env ``i`` keeps pressing (``press_dwell``)."""
+        count = self._memory["count"]
+        if count[i] < self.press_dwell:
+            count[i] += 1
+            return True
+        count[i] = 0
+        return False
+
     def _reset_memory(self, mask: np.ndarray, obs: np.ndarray, goal: np.ndarray) -> None:
         """Clear per-env memory where ``mask`` (override to store more than the phase)."""
 

@@ -88,10 +88,11 @@ class FetchPickAndPlaceTeacher(ScriptedTeacher):
         if phase in ("via_above", "via_lower"):
             return self._via(i, grip, obj, goal, obs)
         if phase == "press":
-            if obj[2] > self.top[2] - 0.1:  # the object appeared
+            appeared = obj[2] > self.top[2] - 0.1
+            if appeared and not self._pressing_on(i):
                 self._set_phase(i, "rise")
                 return self._act(i, obs, goal)
-            above = np.linalg.norm((grip - self.button)[:2]) > 0.01
+            above = not appeared and np.linalg.norm((grip - self.button)[:2]) > 0.01
             target = self.button + ([0, 0, 0.05] if above else [0, 0, -0.01])
             return np.r_[_move(target, grip, self.gain), CLOSE]
         if phase in ("to_plate", "rotate"):

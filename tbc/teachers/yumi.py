@@ -104,6 +104,9 @@ class YumiConstrainedTeacher(ScriptedTeacher):
         self._right = obs[9:12]
         return obs[0:3], float(np.linalg.norm(obs[6:9] - obs[9:12])), obs[18:21]
 
+    def _object_position(self, obs: np.ndarray) -> np.ndarray:
+        return obs[18:21]
+
     def _reset_memory(self, mask: np.ndarray, obs: np.ndarray, goal: np.ndarray) -> None:
         b = mask.shape[0]
         for key, shape in (("count", ()), ("last_gap", ()), ("last_obj", (3,))):
@@ -143,10 +146,11 @@ class YumiConstrainedTeacher(ScriptedTeacher):
         if phase in ("via_above", "via_lower"):
             return self._via(i, grasp, gap, obj, goal)
         if phase == "press":
-            if obj[2] > self.top[2] - 0.1:  # the object appeared
+            appeared = obj[2] > self.top[2] - 0.1
+            if appeared and not self._pressing_on(i):
                 self._set_phase(i, "approach")
                 return self.plan(i, grasp, gap, obj, goal)
-            above = np.linalg.norm((grasp - self.button)[:2]) > 0.01
+            above = not appeared and np.linalg.norm((grasp - self.button)[:2]) > 0.01
             target = self.button + ([0, 0, 0.05] if above else [0, 0, -0.02])
             return self._toward(target, grasp, self.max_speed), self.squeeze_gap
         if phase in ("to_plate", "rotate"):
@@ -311,6 +315,9 @@ class YumiFullTeacher(YumiConstrainedTeacher):
         left, right = obs[32:35], obs[35:38]
         self._right = right
         return 0.5 * (left + right), float(np.linalg.norm(left - right)), obs[38:41]
+
+    def _object_position(self, obs: np.ndarray) -> np.ndarray:
+        return obs[38:41]
 
     def _reset_memory(self, mask: np.ndarray, obs: np.ndarray, goal: np.ndarray) -> None:
         super()._reset_memory(mask, obs, goal)

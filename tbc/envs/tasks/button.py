@@ -95,12 +95,19 @@ class ButtonTask(PickAndPlaceTask):
         other = np.concatenate([g2[g1 == b], g1[g2 == b]])
         return bool(other.size and self._robot_geoms[other].any())
 
+    def start_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Table-frame position and quaternion at which the object appears once the button is pressed."""
+        if self.spec is None:
+            raise RuntimeError("ButtonTask.start_pose needs a reset env (no task spec applied yet)")
+        pos = self.spec.object_pos.copy()
+        pos[2] = max(pos[2], self.rest_height())
+        return pos, np.asarray(self.spec.object_quat, dtype=np.float64)
+
     def after_step(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         if not self.pressed and self.button_touched(data):
             self.pressed = True
-            pos = self.spec.object_pos.copy()
-            pos[2] = max(pos[2], self.rest_height())
-            self.place_object(data, pos, self.spec.object_quat)
+            pos, quat = self.start_pose()
+            self.place_object(data, pos, quat)
             model.geom_rgba[self._button_geom] = [0.1, 0.8, 0.1, 1]
             mujoco.mj_forward(model, data)
 
