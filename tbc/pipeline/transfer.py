@@ -62,7 +62,9 @@ class Translator:
             button task): while the teacher's object is parked, the translation (encoder input and anchor)
             sees it at the pose where it will appear, the episode's start pose, known to both simulators.
             A parked object (0.1 m under the table) lies far outside the proxy data the shared space
-            learnt from; the teacher itself still acts on its real observation.
+            learnt from; the teacher itself still acts on its real observation. An object-anchored
+            translation (``anchor``) is anchored only once the *student's* object is out: until then the
+            decoded positions are tracked as they are (the task is the button, not the object).
         blocked: ``None`` or ``(phases, position_keys)``: while the teacher is in one of ``phases``, the
             part of its commanded motion that its scene blocked this step (commanded grasp-point
             displacement minus the displacement it made: a surface it presses on) is added to the
@@ -117,10 +119,14 @@ class Translator:
                                  f"{type(t_robot).__name__} has no commanded_displacement")
         self.blocked = blocked
 
+    def _parked(self, env: Any) -> bool:
+        """Whether ``parked_at_start`` is on and the object of ``env`` (teacher or student) still waits parked."""
+        return self.parked_at_start and not env.unwrapped.task.pressed
+
     def _translation_view(self, t_obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """The teacher observation the translation sees (the parked object shown at its start pose)."""
         u = self.teacher_env.unwrapped
-        if not self.parked_at_start or u.task.pressed:
+        if not self._parked(self.teacher_env):
             return t_obs
         from gymnasium_robotics.utils.rotations import quat2euler
 
@@ -168,7 +174,7 @@ class Translator:
             td_s = TensorDict({k: torch.as_tensor(v).unsqueeze(0) for k, v in s_obs.items()}, [1])
             for key in self.cross_decode.parts:
                 td_s.set(key, td_t.get(key))
-            if self.anchor is not None:
+            if self.anchor is not None and not self._parked(self.student_env):
                 self._anchor_on_teacher_object(td_s, t_view)
             phase = self.teacher.phase(0) if has_phases else None
             if phase is not None:
