@@ -299,6 +299,12 @@ def main() -> None:
     parser.add_argument("--demo-seed", type=int, default=3_000_000)
     parser.add_argument("--anchor", action="store_true",
                         help="object-anchored translation for the demos (tbc.pipeline.Translator)")
+    parser.add_argument("--parked-at-start", action="store_true",
+                        help="button task: the translation sees the parked object at its start pose (tbc.pipeline.Translator)")
+    parser.add_argument("--press-dwell", type=int, default=0,
+                        help="button task: the teacher keeps pressing this many steps after its object appeared")
+    parser.add_argument("--blocked-phases", nargs="*", default=[],
+                        help="teacher phases in which the blocked part of its command is added to the student's targets")
     parser.add_argument("--squeeze-below", type=float, default=None, help="YuMi tracker: command a firm grasp whenever the decoded gap is below this (m); off by default")
     parser.add_argument("--teacher-task", default=None,
                         help="the teacher's own task for the demos, run on the student task's starts and goals "
@@ -344,6 +350,9 @@ def main() -> None:
                   "checkpoint_every": args.eval_every}
         translation = {"anchor": args.anchor, "hold": args.hold, "squeeze_below": args.squeeze_below,
                        "teacher_task": args.teacher_task}
+        if args.parked_at_start or args.press_dwell or args.blocked_phases:  # only where used: older runs' records stay
+            translation.update(parked_at_start=args.parked_at_start, press_dwell=args.press_dwell,
+                               blocked_phases=list(args.blocked_phases))
         for task in args.tasks if "tbc" in args.kinds else []:
             if not args.demo_set.startswith("demos"):
                 parser.error(f"--demo-set must start with 'demos', got {args.demo_set!r}")

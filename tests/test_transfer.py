@@ -169,3 +169,39 @@ def test_parked_at_start_shows_the_translation_the_object_where_it_will_appear()
     assert ep.steps == 80
     with pytest.raises(ValueError, match="parked_at_start"):
         build_translator("tbc/FetchPickAndPlace-v0", "tbc/FetchPickAndPlaceSphere-v0", ae, parked_at_start=True)
+
+
+def test_blocked_command_is_what_a_surface_refused():
+    """Fetch's commanded displacement minus the motion it made: small in free air, the push at the table."""
+    import gymnasium as gym
+
+    env = gym.make("tbc/FetchPickAndPlace-v0")
+    u = env.unwrapped
+    env.reset(seed=0)
+    down = np.array([0.0, 0.0, -1.0, -1.0])
+    np.testing.assert_allclose(u.robot.commanded_displacement(down), [0.0, 0.0, -0.05])
+    residuals = []
+    for _ in range(15):
+        before = u.robot.grip_pos(u.data).copy()
+        env.step(down)
+        residuals.append(before + u.robot.commanded_displacement(down) - u.robot.grip_pos(u.data))
+    assert abs(residuals[1][2]) < 0.03  # moving freely: most of the command is carried out
+    assert residuals[-1][2] < -0.045 and np.abs(residuals[-1][:2]).max() < 0.005  # on the table: all refused
+    assert gym.make("tbc/YumiConstrainedPickAndPlace-v0").unwrapped.robot.commanded_displacement(down) is None
+
+
+def test_blocked_validation():
+    torch.manual_seed(0)
+    ae = PairedAutoencoder(28, 33)
+    ae.fit_scalers(torch.randn(64, 28), torch.randn(64, 33))
+    tr = build_translator("tbc/FetchPickAndPlaceButton-v0", "tbc/YumiConstrainedPickAndPlaceButton-v0", ae,
+                          blocked_phases=("press",))
+    assert tr.blocked == (("press",), ("target_grasp_centre", "target_left", "target_right"))
+    with pytest.raises(ValueError, match="blocked phases"):
+        build_translator("tbc/FetchPickAndPlaceButton-v0", "tbc/YumiConstrainedPickAndPlaceButton-v0", ae,
+                         blocked_phases=("pressing",))
+    ae_y = PairedAutoencoder(33, 33)
+    ae_y.fit_scalers(torch.randn(64, 33), torch.randn(64, 33))
+    with pytest.raises(ValueError, match="Cartesian displacements"):
+        build_translator("tbc/YumiConstrainedPickAndPlaceButton-v0", "tbc/YumiConstrainedPickAndPlaceButton-v0", ae_y,
+                         blocked_phases=("press",))

@@ -98,3 +98,9 @@ def test_via_prob_config_and_effect(tmp_path):
     assert json.loads((tmp_path / "b" / "config.json").read_text())["via_prob"] == 1.0
     # with a via point the gripper first comes down beside the object: the episodes differ from plain ones
     assert not torch.equal(plain.data["teacher", "observation"], via.data["teacher", "observation"])
+
+
+def test_touch_prob_config():
+    with pytest.raises(ValueError, match="touch_prob"):
+        TwinConfig(*PAIR, n_episodes=1, touch_prob=1.5)
+    assert TwinConfig(*PAIR, n_episodes=1, touch_prob=0.3).touch_prob == 0.3
