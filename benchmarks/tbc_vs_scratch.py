@@ -303,6 +303,8 @@ def main() -> None:
                         help="button task: the translation sees the parked object at its start pose (tbc.pipeline.Translator)")
     parser.add_argument("--press-dwell", type=int, default=0,
                         help="button task: the teacher keeps pressing this many steps after its object appeared")
+    parser.add_argument("--press-lift", type=float, default=0.0,
+                        help="button task: the Fetch teacher then lifts its closed gripper this high (m) before the Pick & Place")
     parser.add_argument("--blocked-phases", nargs="*", default=[],
                         help="teacher phases in which the blocked part of its command is added to the student's targets")
     parser.add_argument("--squeeze-below", type=float, default=None, help="YuMi tracker: command a firm grasp whenever the decoded gap is below this (m); off by default")
@@ -350,9 +352,10 @@ def main() -> None:
                   "checkpoint_every": args.eval_every}
         translation = {"anchor": args.anchor, "hold": args.hold, "squeeze_below": args.squeeze_below,
                        "teacher_task": args.teacher_task}
-        if args.parked_at_start or args.press_dwell or args.blocked_phases:  # only where used: older runs' records stay
+        if args.parked_at_start or args.press_dwell or args.press_lift or args.blocked_phases:
+            # only where used: the records of older runs stay as they were
             translation.update(parked_at_start=args.parked_at_start, press_dwell=args.press_dwell,
-                               blocked_phases=list(args.blocked_phases))
+                               press_lift=args.press_lift, blocked_phases=list(args.blocked_phases))
         for task in args.tasks if "tbc" in args.kinds else []:
             if not args.demo_set.startswith("demos"):
                 parser.error(f"--demo-set must start with 'demos', got {args.demo_set!r}")

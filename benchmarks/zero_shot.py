@@ -42,6 +42,8 @@ def main() -> None:
                         help="button task: the translation sees the parked object at its start pose (tbc.pipeline.Translator)")
     parser.add_argument("--press-dwell", type=int, default=0,
                         help="button task: the teacher keeps pressing this many steps after its object appeared")
+    parser.add_argument("--press-lift", type=float, default=0.0,
+                        help="button task: the Fetch teacher then lifts its closed gripper this high (m) before the Pick & Place")
     parser.add_argument("--blocked-phases", nargs="*", default=[],
                         help="teacher phases in which the blocked part of its command is added to the student's targets")
     parser.add_argument("--squeeze-below", type=float, default=None, help="YuMi tracker: command a firm grasp whenever the decoded gap is below this (m); off by default")
@@ -100,7 +102,7 @@ def main() -> None:
         tr = build_translator(f"tbc/{args.teacher}{args.teacher_task or task}-v0", f"tbc/{args.student}{task}-v0", model, gain=args.gain,
                               anchor=args.anchor, hold=args.hold, squeeze_below=args.squeeze_below,
                               parked_at_start=args.parked_at_start, press_dwell=args.press_dwell,
-                              blocked_phases=tuple(args.blocked_phases))
+                              press_lift=args.press_lift, blocked_phases=tuple(args.blocked_phases))
         zs = tr.zero_shot(range(args.eval_seed, args.eval_seed + args.episodes))
         key = task.lower() if args.teacher_task in (None, task) else f"{task.lower()}_by_{args.teacher_task.lower()}"
         metrics[f"{pair}/{key}/success_last"] = zs["success"]
@@ -113,6 +115,7 @@ def main() -> None:
                         "via_prob": args.via_prob, "touch_prob": args.touch_prob, "model": str(model_path), "anchor": args.anchor,
                         "hold": args.hold, "squeeze_below": args.squeeze_below, "teacher_task": args.teacher_task,
                         "parked_at_start": args.parked_at_start, "press_dwell": args.press_dwell,
+                        "press_lift": args.press_lift,
                         "blocked_phases": list(args.blocked_phases),
                         "history": json.loads(json.dumps(history, default=float)), "episodes": args.episodes})
 

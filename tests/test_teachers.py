@@ -159,3 +159,22 @@ def test_press_dwell_keeps_pressing_after_the_object_appeared(env_id):
     assert pressing_after[0] == 1 and pressing_after[4] == 5, pressing_after
     with pytest.raises(ValueError, match="press_dwell"):
         make_teacher(env, press_dwell=-1)
+
+
+def test_press_lift_leaves_the_button_upwards_with_closed_fingers():
+    env = gym.make("tbc/FetchPickAndPlaceButton-v0")
+    teacher = make_teacher(env, press_dwell=2, press_lift=0.1)
+    u = env.unwrapped
+    obs, _ = env.reset(seed=3)
+    first_rise = None
+    for t in range(80):
+        action = teacher.act(obs, first=t == 0)
+        if u.task.pressed and teacher.phase(0) == "press":
+            assert action[3] < 0  # fingers stay closed while lifting
+        if teacher.phase(0) != "press" and first_rise is None:
+            first_rise = u.robot.grip_pos(u.data)[2] - teacher.top[2]
+        obs, r, *_ = env.step(action)
+    assert first_rise is not None and first_rise >= 0.09, first_rise
+    assert r == 0.0  # and the Pick & Place still gets done
+    with pytest.raises(ValueError, match="press_lift"):
+        make_teacher(env, press_lift=0.5)

@@ -241,7 +241,7 @@ def _to_transitions(rows: list) -> TensorDict:
 
 def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: float | None = None,
                      anchor: bool = False, hold: bool = False, squeeze_below: float | None = None,
-                     parked_at_start: bool = False, press_dwell: int = 0,
+                     parked_at_start: bool = False, press_dwell: int = 0, press_lift: float = 0.0,
                      blocked_phases: tuple[str, ...] = ()) -> Translator:
     """A :class:`Translator` for two env ids and a trained paired autoencoder (teacher = robot a).
 
@@ -251,7 +251,8 @@ def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: floa
     tracker squeeze whenever the decoded gap is below it (see
     :class:`~tbc.controllers.tracking.YumiConstrainedTracker`); ``parked_at_start`` shows the translation a
     parked object at its start pose (see :class:`Translator`); ``press_dwell`` makes the teacher keep
-    pressing the button that many steps after its object appeared (see :class:`~tbc.teachers.ScriptedTeacher`);
+    pressing the button that many steps after its object appeared and ``press_lift`` makes it lift off the
+    button that high before the Pick & Place (see :class:`~tbc.teachers.ScriptedTeacher`);
     ``blocked_phases`` (e.g. ``("press",)``) adds the blocked part of the teacher's command to the student's
     position targets in those phases (``blocked`` of :class:`Translator`).
 
@@ -295,7 +296,8 @@ def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: floa
             raise ValueError(f"squeeze_below is an option of the YumiConstrained tracker, not of {robot!r}")
         kwargs["squeeze_below"] = squeeze_below
     tracker = trackers[robot](**kwargs)
-    teacher = make_teacher(teacher_env, **({"press_dwell": press_dwell} if press_dwell else {}))
+    teacher = make_teacher(teacher_env, **({"press_dwell": press_dwell} if press_dwell else {}),
+                           **({"press_lift": press_lift} if press_lift else {}))
     hold_spec = (("hold",), tuple(tracker_parts(robot))) if hold else None
     blocked_spec = (tuple(blocked_phases), object_anchor_parts(robot)[1]) if blocked_phases else None
     return Translator(teacher_env, teacher, student_env, decode, tracker, anchor=anchor_spec, hold=hold_spec,

@@ -40,6 +40,10 @@ class ScriptedTeacher(TensorDictModuleBase):
         press_dwell: Button task: steps the teacher keeps pressing after the object appeared (default 0:
             it leaves at once). A translated student lags its teacher by a few steps; a short press
             leaves it no time to follow.
+        press_lift: Button task (Fetch teacher): after the press and its dwell, first lift the closed
+            gripper straight up to this height above the table [m] (default 0: go on at once). A student
+            with wide grippers that opens them at the button pushes away the object that has just appeared
+            beside it.
 
     Example:
         >>> import gymnasium as gym
@@ -70,7 +74,7 @@ class ScriptedTeacher(TensorDictModuleBase):
     out_keys = ["action", "teacher_phase"]
 
     def __init__(self, env: Any, *, noise: float = 0.0, seed: int | None = None, via_prob: float = 0.0,
-                 touch_prob: float = 0.0, press_dwell: int = 0) -> None:
+                 touch_prob: float = 0.0, press_dwell: int = 0, press_lift: float = 0.0) -> None:
         super().__init__()
         if noise < 0:
             raise ValueError(f"noise must be >= 0, got {noise!r}")
@@ -94,6 +98,9 @@ class ScriptedTeacher(TensorDictModuleBase):
         if isinstance(press_dwell, bool) or not isinstance(press_dwell, int) or press_dwell < 0:
             raise ValueError(f"press_dwell must be an int >= 0, got {press_dwell!r}")
         self.press_dwell = press_dwell
+        if isinstance(press_lift, bool) or not isinstance(press_lift, (int, float)) or not 0.0 <= press_lift <= 0.3:
+            raise ValueError(f"press_lift must be a height in [0, 0.3] m, got {press_lift!r}")
+        self.press_lift = float(press_lift)
         self._touch_rng = np.random.default_rng(None if seed is None else [int(seed), 0x746F7563])
         self._phase = np.zeros(0, dtype=np.int64)
         self._memory: dict[str, np.ndarray] = {}
