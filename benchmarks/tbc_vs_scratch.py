@@ -98,7 +98,7 @@ def run_one(job: tuple) -> str:
                   stop_at_success=stop_at)
     else:
         if scratch_frames is None:
-            scratch_frames = frames + DemoSet.load(root / "demos.pt").student_steps
+            scratch_frames = frames + DemoSet.load(root / f"{demo_set}.pt").student_steps  # the same budget
         cfg = DDPGConfig.from_dict({"env_id": student_id, "seed": seed, "total_frames": scratch_frames, **common,
                                     **scratch_overrides})
         check_same_recipe(out, cfg)

@@ -39,13 +39,13 @@ def main() -> None:
     parser.add_argument("--hold", action="store_true",
                         help="the student keeps its targets while the teacher is in its 'hold' phase")
     parser.add_argument("--parked-at-start", action="store_true",
-                        help="button task: the translation sees the parked object at its start pose (tbc.pipeline.Translator)")
+                        help="button task (the other tasks ignore it): the translation sees the parked object at its start pose (tbc.pipeline.Translator)")
     parser.add_argument("--press-dwell", type=int, default=0,
                         help="button task: the teacher keeps pressing this many steps after its object appeared")
     parser.add_argument("--press-lift", type=float, default=0.0,
                         help="button task: the Fetch teacher then lifts its closed gripper this high (m) before the Pick & Place")
     parser.add_argument("--blocked-phases", nargs="*", default=[],
-                        help="teacher phases in which the blocked part of its command is added to the student's targets")
+                        help="button task: teacher phases in which the blocked part of its command is added to the student's targets")
     parser.add_argument("--squeeze-below", type=float, default=None, help="YuMi tracker: command a firm grasp whenever the decoded gap is below this (m); off by default")
     parser.add_argument("--teacher-task", default=None,
                         help="the teacher runs this task of its own on every target task's starts and goals "
@@ -98,11 +98,13 @@ def main() -> None:
         res = fit_shared_space(twins, cfg, out_path=model_path)
         model, history = res.model, res.history
     metrics = {f"{pair}/twin_rejection_rate": round(twins.meta["rejection_rate"], 4)}
+    # the press options act on the button task only (the other tasks have no parked object and no press)
+    press = {"parked_at_start": args.parked_at_start, "press_dwell": args.press_dwell, "press_lift": args.press_lift,
+             "blocked_phases": tuple(args.blocked_phases)}
     for task in args.tasks:
         tr = build_translator(f"tbc/{args.teacher}{args.teacher_task or task}-v0", f"tbc/{args.student}{task}-v0", model, gain=args.gain,
                               anchor=args.anchor, hold=args.hold, squeeze_below=args.squeeze_below,
-                              parked_at_start=args.parked_at_start, press_dwell=args.press_dwell,
-                              press_lift=args.press_lift, blocked_phases=tuple(args.blocked_phases))
+                              **(press if task == "PickAndPlaceButton" else {}))
         zs = tr.zero_shot(range(args.eval_seed, args.eval_seed + args.episodes))
         key = task.lower() if args.teacher_task in (None, task) else f"{task.lower()}_by_{args.teacher_task.lower()}"
         metrics[f"{pair}/{key}/success_last"] = zs["success"]

@@ -42,6 +42,9 @@ def main(argv: list[str] | None = None) -> dict:
                         help="share of twin episodes with a via point beside the object (default: 0.5 for a Push "
                              "target task, where it nearly tripled zero-shot success, else 0; the Shadow Hand's "
                              "teachers have no via points)")
+    parser.add_argument("--touch-prob", type=float, default=None,
+                        help="share of twin episodes that first touch the table (default: 0.3 for the button task, "
+                             "where the translated press needs each robot's contact height, else 0)")
     parser.add_argument("--anchor", action="store_true",
                         help="object-anchored translation: the student aims at the teacher's real object plus the "
                              "decoded gripper-object offset (tbc.pipeline.Translator)")
@@ -60,6 +63,12 @@ def main(argv: list[str] | None = None) -> dict:
         parser.error(f"--squeeze-below must be > 0, got {args.squeeze_below}")
     if args.via_prob is None:
         args.via_prob = 0.5 if args.task.startswith("Push") and "Hand" not in (args.teacher, args.student) else 0.0
+    button = args.task == "PickAndPlaceButton"
+    if args.touch_prob is None:
+        args.touch_prob = 0.3 if button else 0.0
+    # the button task's translation (BENCHMARKS.md, "Translating the button press"): the parked object shown
+    # at its start pose, a longer press, a lift off the button, and the blocked part of the press command
+    press = {"parked_at_start": True, "press_dwell": 6, "press_lift": 0.1, "blocked_phases": ("press",)} if button else {}
     tbc.limit_threads(1)
     from tbc.data import TwinConfig, generate_twins
     from tbc.envs import ENV_IDS
@@ -86,7 +95,8 @@ def main(argv: list[str] | None = None) -> dict:
 
     print("[1/6] twin dataset")
     twins = generate_twins(TwinConfig(ids["proxy_teacher"], ids["proxy_student"], n_episodes=p["twins"],
-                                      seed=args.seed, chunk_size=min(50, p["twins"]), via_prob=args.via_prob),
+                                      seed=args.seed, chunk_size=min(50, p["twins"]), via_prob=args.via_prob,
+                                      touch_prob=args.touch_prob),
                            out / "twins")
     print(f"      {len(twins)} episodes, rejection rate {twins.meta['rejection_rate']:.2f}")
 
@@ -100,13 +110,15 @@ def main(argv: list[str] | None = None) -> dict:
 
     print("[3/6] zero-shot transfer")
     translator = build_translator(ids["target_teacher"], ids["target_student"], model, anchor=args.anchor,
-                                  hold=args.hold, squeeze_below=args.squeeze_below)
+                                  hold=args.hold, squeeze_below=args.squeeze_below, **press)
     translation = {"anchor": args.anchor, "hold": args.hold, "squeeze_below": args.squeeze_below,
-                   "teacher_task": args.teacher_task or args.task}
+                   "teacher_task": args.teacher_task or args.task,
+                   **{k: list(v) if isinstance(v, tuple) else v for k, v in press.items()}}
     zs_path = out / "zero_shot.json"
     if zs_path.exists():
         zero_shot = json.loads(zs_path.read_text())
-        defaults = {"anchor": False, "hold": False, "squeeze_below": None, "teacher_task": args.task}
+        defaults = {"anchor": False, "hold": False, "squeeze_below": None, "teacher_task": args.task,
+                    "parked_at_start": False, "press_dwell": 0, "press_lift": 0.0, "blocked_phases": []}
         for name, value in translation.items():  # the demos of this folder came from another translation
             if zero_shot.get(name, defaults[name]) != value:
                 parser.error(f"{out} was made with {name}={zero_shot.get(name, defaults[name])}; use another --out")
