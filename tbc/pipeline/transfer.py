@@ -167,6 +167,7 @@ class Translator:
                 t_obs, _, t_term, t_trunc, _ = t_env.step(t_action)
                 t_done = t_term or t_trunc
                 if self.blocked is not None:
+                    # a vector: the scenes' table frames differ by a translation only
                     residual = t_grip + tu.robot.commanded_displacement(t_action) - tu.robot.grip_pos(tu.data)
             t_view = self._translation_view(t_obs)
             td_t = TensorDict({k: torch.as_tensor(v).unsqueeze(0) for k, v in t_view.items()}, [1])
