@@ -102,7 +102,7 @@ def run_one(job: tuple) -> str:
         cfg = DDPGConfig.from_dict({"env_id": student_id, "seed": seed, "total_frames": scratch_frames, **common,
                                     **scratch_overrides})
         check_same_recipe(out, cfg)
-        train_ddpg(cfg, out, progress=False, stop_at_success=stop_at)
+        train_ddpg(cfg, out, progress=False, stop_at_success=stop_at, extend=extend_from is not None)
     return str(out)
 
 
@@ -332,7 +332,7 @@ def main() -> None:
                         help="name of the demo set (runs/tbc/<pair>/<task>/<name>.pt): one per model / keep rule")
     parser.add_argument("--extend-from", type=int, default=None, metavar="FRAMES",
                         help="train finished TBC runs of FRAMES online frames further, to --frames (their BC "
-                             "schedule, set by FRAMES, unchanged)")
+                             "schedule, set by FRAMES, unchanged), and finished scratch runs to --scratch-frames")
     parser.add_argument("--stop-at", type=success_level, default=None, metavar="SUCCESS",
                         help="stop each run after its first evaluation at or above SUCCESS (resumable; flagged "
                              "unfinished); runs that already reached it are skipped")
