@@ -178,3 +178,5 @@ def test_press_lift_leaves_the_button_upwards_with_closed_fingers():
     assert r == 0.0  # and the Pick & Place still gets done
     with pytest.raises(ValueError, match="press_lift"):
         make_teacher(env, press_lift=0.5)
+    with pytest.raises(ValueError, match="no lift after the press"):
+        make_teacher(gym.make("tbc/YumiConstrainedPickAndPlaceButton-v0"), press_lift=0.1)

@@ -60,6 +60,8 @@ class ScriptedTeacher(TensorDictModuleBase):
     phases: tuple[str, ...] = ()
     #: whether the subclass implements the via-point phase (``via_prob > 0``)
     supports_via = False
+    #: whether the subclass lifts off the button before its Pick & Place (``press_lift > 0``)
+    supports_press_lift = False
     #: via points: horizontal distance from the object centre [m] and height above it [m]
     via_distance = (0.035, 0.09)
     via_height = (0.0, 0.03)
@@ -100,6 +102,8 @@ class ScriptedTeacher(TensorDictModuleBase):
         self.press_dwell = press_dwell
         if isinstance(press_lift, bool) or not isinstance(press_lift, (int, float)) or not 0.0 <= press_lift <= 0.3:
             raise ValueError(f"press_lift must be a height in [0, 0.3] m, got {press_lift!r}")
+        if press_lift > 0 and not self.supports_press_lift:
+            raise ValueError(f"{type(self).__name__} has no lift after the press: press_lift must be 0, got {press_lift!r}")
         self.press_lift = float(press_lift)
         self._touch_rng = np.random.default_rng(None if seed is None else [int(seed), 0x746F7563])
         self._phase = np.zeros(0, dtype=np.int64)

@@ -40,6 +40,7 @@ class FetchPickAndPlaceTeacher(ScriptedTeacher):
     phases = ("start", "press", "to_plate", "rotate", "rise", "hover", "descend", "grasp", "carry", "hold",
               "via_above", "via_lower")
     supports_via = True
+    supports_press_lift = True
     gain = 15.0
     hover_height = 0.03
     grasp_steps = 3
