@@ -124,3 +124,18 @@ def speed_benchmark(name: str, reference: str, default_ids: list[str], *, bar: f
     for k, v in metrics.items():
         print(f"{k:55s} {v:9.2f}")
     print(f"wrote {path}")
+
+
+def add_press_arguments(parser: Any) -> None:
+    """The button task's translation flags (``tbc.pipeline.build_translator``), shared by the benchmarks."""
+    parser.add_argument("--parked-at-start", action="store_true",
+                        help="button task: the translation sees the parked object at its start pose "
+                             "(tbc.pipeline.Translator)")
+    parser.add_argument("--press-dwell", type=int, default=0,
+                        help="button task: the teacher keeps pressing this many steps after its object appeared")
+    parser.add_argument("--press-lift", type=float, default=0.0,
+                        help="button task: the Fetch teacher then lifts its closed gripper this high (m) before "
+                             "the Pick & Place")
+    parser.add_argument("--blocked-phases", nargs="*", default=[],
+                        help="button task: teacher phases in which the blocked part of its command is added to "
+                             "the student's targets")

@@ -79,7 +79,7 @@ def merge(variants: list[str]) -> Path:
     path = write_result("bc_online_drift", seeds=sorted(seeds), metrics=metrics, curves=curves,
                         extra={"unfinished": sorted(unfinished),
                                "variants": {v: dict(zip(("actor_frozen_frames", "normalizer_frozen_frames",
-                                                         "online_frames"), VARIANTS[v])) for v in VARIANTS}})
+                                                         "online_frames"), VARIANTS[v], strict=True)) for v in VARIANTS}})
     import matplotlib
 
     matplotlib.use("Agg")

@@ -25,7 +25,15 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from _common import RESULTS, reached, run_minutes_per_100k, seed_runs, steps_to, write_result
+from _common import (
+    RESULTS,
+    add_press_arguments,
+    reached,
+    run_minutes_per_100k,
+    seed_runs,
+    steps_to,
+    write_result,
+)
 
 from tbc.cli import parse_overrides, success_level
 
@@ -299,14 +307,7 @@ def main() -> None:
     parser.add_argument("--demo-seed", type=int, default=3_000_000)
     parser.add_argument("--anchor", action="store_true",
                         help="object-anchored translation for the demos (tbc.pipeline.Translator)")
-    parser.add_argument("--parked-at-start", action="store_true",
-                        help="button task: the translation sees the parked object at its start pose (tbc.pipeline.Translator)")
-    parser.add_argument("--press-dwell", type=int, default=0,
-                        help="button task: the teacher keeps pressing this many steps after its object appeared")
-    parser.add_argument("--press-lift", type=float, default=0.0,
-                        help="button task: the Fetch teacher then lifts its closed gripper this high (m) before the Pick & Place")
-    parser.add_argument("--blocked-phases", nargs="*", default=[],
-                        help="teacher phases in which the blocked part of its command is added to the student's targets")
+    add_press_arguments(parser)
     parser.add_argument("--squeeze-below", type=float, default=None, help="YuMi tracker: command a firm grasp whenever the decoded gap is below this (m); off by default")
     parser.add_argument("--teacher-task", default=None,
                         help="the teacher's own task for the demos, run on the student task's starts and goals "

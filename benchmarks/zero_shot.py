@@ -14,7 +14,7 @@ import dataclasses
 import json
 from pathlib import Path
 
-from _common import write_result
+from _common import add_press_arguments, write_result
 
 import tbc
 
@@ -38,14 +38,7 @@ def main() -> None:
                         help="object-anchored translation (decoded grasp point relative to the teacher's object)")
     parser.add_argument("--hold", action="store_true",
                         help="the student keeps its targets while the teacher is in its 'hold' phase")
-    parser.add_argument("--parked-at-start", action="store_true",
-                        help="button task (the other tasks ignore it): the translation sees the parked object at its start pose (tbc.pipeline.Translator)")
-    parser.add_argument("--press-dwell", type=int, default=0,
-                        help="button task: the teacher keeps pressing this many steps after its object appeared")
-    parser.add_argument("--press-lift", type=float, default=0.0,
-                        help="button task: the Fetch teacher then lifts its closed gripper this high (m) before the Pick & Place")
-    parser.add_argument("--blocked-phases", nargs="*", default=[],
-                        help="button task: teacher phases in which the blocked part of its command is added to the student's targets")
+    add_press_arguments(parser)
     parser.add_argument("--squeeze-below", type=float, default=None, help="YuMi tracker: command a firm grasp whenever the decoded gap is below this (m); off by default")
     parser.add_argument("--teacher-task", default=None,
                         help="the teacher runs this task of its own on every target task's starts and goals "

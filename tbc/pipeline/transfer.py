@@ -91,28 +91,14 @@ class Translator:
                 raise ValueError(f"anchor needs the CrossDecode parts {missing}; it has {sorted(cross_decode.parts)}")
         self.anchor = anchor
         if hold is not None:
-            phases, keys = hold
-            unknown = [p for p in phases if p not in getattr(teacher, "phases", ())]
-            if unknown:
-                raise ValueError(f"hold phases {unknown} are not phases of {type(teacher).__name__}: "
-                                 f"{getattr(teacher, 'phases', ())}")
-            missing = [k for k in keys if k not in cross_decode.parts]
-            if missing:
-                raise ValueError(f"hold needs the CrossDecode parts {missing}; it has {sorted(cross_decode.parts)}")
+            _check_phase_option("hold", hold, teacher, cross_decode)
         self.hold = hold
         if parked_at_start and not hasattr(teacher_env.unwrapped.task, "start_pose"):
             raise ValueError(f"parked_at_start needs a task that parks its object (with start_pose()); "
                              f"{type(teacher_env.unwrapped.task).__name__} has none")
         self.parked_at_start = bool(parked_at_start)
         if blocked is not None:
-            phases, keys = blocked
-            unknown = [p for p in phases if p not in getattr(teacher, "phases", ())]
-            if unknown:
-                raise ValueError(f"blocked phases {unknown} are not phases of {type(teacher).__name__}: "
-                                 f"{getattr(teacher, 'phases', ())}")
-            missing = [k for k in keys if k not in cross_decode.parts]
-            if missing:
-                raise ValueError(f"blocked needs the CrossDecode parts {missing}; it has {sorted(cross_decode.parts)}")
+            _check_phase_option("blocked", blocked, teacher, cross_decode)
             t_robot = teacher_env.unwrapped.robot
             if t_robot.commanded_displacement(np.zeros(t_robot.action_dim)) is None:
                 raise ValueError(f"blocked needs a teacher whose actions are Cartesian displacements; "
@@ -218,6 +204,18 @@ class Translator:
         return {"success": float(np.mean([e.success for e in eps])),
                 "success_any": float(np.mean([e.success_any for e in eps])),
                 "min_grip_object_distance": float(np.mean([e.min_grip_object_distance for e in eps]))}
+
+
+def _check_phase_option(name: str, option: tuple, teacher: Any, cross_decode: Any) -> None:
+    """Validate a ``(teacher phases, CrossDecode parts)`` option of :class:`Translator` (``hold``, ``blocked``)."""
+    phases, keys = option
+    unknown = [p for p in phases if p not in getattr(teacher, "phases", ())]
+    if unknown:
+        raise ValueError(f"{name} phases {unknown} are not phases of {type(teacher).__name__}: "
+                         f"{getattr(teacher, 'phases', ())}")
+    missing = [k for k in keys if k not in cross_decode.parts]
+    if missing:
+        raise ValueError(f"{name} needs the CrossDecode parts {missing}; it has {sorted(cross_decode.parts)}")
 
 
 def _to_transitions(rows: list) -> TensorDict:
