@@ -243,12 +243,14 @@ class ScriptedTeacher(TensorDictModuleBase):
 
     # -- for subclasses ----------------------------------------------------------------------
     def _pressing_on(self, i: int) -> bool:
-        """Button task, once the object appeared: whether env ``i`` keeps pressing (``press_dwell``)."""
+        """Button task, once the object appeared: whether env ``i`` keeps pressing (``press_dwell``).
+
+        Counts the steps in ``_memory["count"]``; the caller resets it when it leaves the press phase.
+        """
         count = self._memory["count"]
         if count[i] < self.press_dwell:
             count[i] += 1
             return True
-        count[i] = 0
         return False
 
     def _reset_memory(self, mask: np.ndarray, obs: np.ndarray, goal: np.ndarray) -> None:

@@ -92,8 +92,8 @@ class FetchPickAndPlaceTeacher(ScriptedTeacher):
             appeared = obj[2] > self.top[2] - 0.1
             if appeared and not self._pressing_on(i):
                 if grip[2] < self.top[2] + self.press_lift - 0.01:  # lift off the button, fingers closed
-                    self._memory["count"][i] = self.press_dwell
                     return np.r_[_move(np.r_[self.button[:2], self.top[2] + self.press_lift], grip, self.gain), CLOSE]
+                self._memory["count"][i] = 0
                 self._set_phase(i, "rise")
                 return self._act(i, obs, goal)
             above = not appeared and np.linalg.norm((grip - self.button)[:2]) > 0.01

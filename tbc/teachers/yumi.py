@@ -148,6 +148,7 @@ class YumiConstrainedTeacher(ScriptedTeacher):
         if phase == "press":
             appeared = obj[2] > self.top[2] - 0.1
             if appeared and not self._pressing_on(i):
+                self._memory["count"][i] = 0
                 self._set_phase(i, "approach")
                 return self.plan(i, grasp, gap, obj, goal)
             above = not appeared and np.linalg.norm((grasp - self.button)[:2]) > 0.01
