@@ -90,6 +90,35 @@ def test_via_points_are_shared_by_twin_teachers_and_keep_the_task_solvable():
     assert np.all((d >= lo - 1e-9) & (d <= hi + 1e-9))
 
 
+def test_hand_via_points_match_the_twin_yumi_and_put_the_rake_fingertip_on_them():
+    hand = gym.make("tbc/HandPickAndPlace-v0")
+    yumi = gym.make("tbc/YumiConstrainedPickAndPlace-v0")
+    th, ty = make_teacher(hand, seed=4, via_prob=1.0), make_teacher(yumi, seed=4, via_prob=1.0)
+    for ep in range(3):
+        obs, _ = hand.reset(seed=ep)
+        th.act(obs, first=True)
+        ty.act(yumi.reset(seed=ep)[0], first=True)
+        np.testing.assert_array_equal(th._memory["via"][0], ty._memory["via"][0])  # the same table-frame offset
+        lowest_err, phases = np.inf, []
+        for _ in range(hand.spec.max_episode_steps):
+            action = th.act(obs)
+            phases.append(th.phase(0))
+            if phases[-1] == "via_lower":
+                forearm, obj = obs["observation"][0:3], obs["observation"][63:66]
+                via = th.via_target(0, obj)
+                d = (obj - via)[:2]
+                finger, _ = th._pusher(d / np.linalg.norm(d))
+                tip = forearm + np.r_[finger, -th.tip_depth]
+                drop = th.half - th.tip_clearance
+                lowest_err = min(lowest_err, float(np.linalg.norm(tip - (via - [0, 0, drop]))))
+                np.testing.assert_allclose(action[:20], th.rake_hand)
+            obs, r, *_ = hand.step(action)
+        assert "via_above" in phases and "via_lower" in phases
+        assert phases.index("via_lower") < phases.index("rise") < phases.index("carry")
+        assert lowest_err < 0.02, lowest_err
+        assert r == 0.0  # the Pick & Place is still done
+
+
 def test_via_prob_errors():
     with pytest.raises(ValueError, match="via_prob"):
         make_teacher(gym.make("tbc/FetchPickAndPlace-v0"), via_prob=1.5)
@@ -139,8 +168,10 @@ def test_touches_leave_the_via_points_of_a_seed_unchanged():
     assert 0 < touched < 8
     with pytest.raises(ValueError, match="touch_prob"):
         make_teacher(env, touch_prob=2.0)
-    with pytest.raises(ValueError, match="no via-point phase"):
+    with pytest.raises(ValueError, match="no touch phase"):
         make_teacher(gym.make("tbc/FetchPush-v0"), touch_prob=0.5)
+    with pytest.raises(ValueError, match="no touch phase"):
+        make_teacher(gym.make("tbc/HandPickAndPlace-v0"), touch_prob=0.5)
 
 
 @pytest.mark.parametrize("env_id", ["tbc/FetchPickAndPlaceButton-v0", "tbc/YumiConstrainedPickAndPlaceButton-v0"])

@@ -60,6 +60,8 @@ class ScriptedTeacher(TensorDictModuleBase):
     phases: tuple[str, ...] = ()
     #: whether the subclass implements the via-point phase (``via_prob > 0``)
     supports_via = False
+    #: whether the via-point phase also implements touches of the table (``touch_prob > 0``)
+    supports_touch = True
     #: whether the subclass lifts off the button before its Pick & Place (``press_lift > 0``)
     supports_press_lift = False
     #: via points: horizontal distance from the object centre [m] and height above it [m]
@@ -86,8 +88,8 @@ class ScriptedTeacher(TensorDictModuleBase):
             raise ValueError(f"{type(self).__name__} has no via-point phase: via_prob must be 0, got {via_prob!r}")
         if isinstance(touch_prob, bool) or not isinstance(touch_prob, (int, float)) or not 0.0 <= touch_prob <= 1.0:
             raise ValueError(f"touch_prob must be a number in [0, 1], got {touch_prob!r}")
-        if touch_prob > 0 and not self.supports_via:
-            raise ValueError(f"{type(self).__name__} has no via-point phase: touch_prob must be 0, got {touch_prob!r}")
+        if touch_prob > 0 and not (self.supports_via and self.supports_touch):
+            raise ValueError(f"{type(self).__name__} has no touch phase: touch_prob must be 0, got {touch_prob!r}")
         u = getattr(env, "unwrapped", env)
         self.robot, self.task = u.robot, u.task
         self.top = np.asarray(u.robot.table_top_center, dtype=np.float64)

@@ -18,10 +18,22 @@ _GRASP_FROM_FOREARM = {"box": GRASP_OFFSET.copy(), "sphere": GRASP_OFFSET + np.a
 
 
 class _HandTeacher(ScriptedTeacher):
-    """Shared parts: the forearm is steered by its own (exact) position, the hand by named postures."""
+    """Shared parts: the forearm is steered by its own (exact) position, the hand by named postures.
+
+    The *rake* posture (the four fingers bent 90 degrees at the knuckles, tips pointing at the table) is the
+    pusher of :class:`HandPushTeacher` and the body that visits via points in :class:`HandPickAndPlaceTeacher`.
+    """
+
+    #: Fingertip discs in the rake posture, (x, y) from the forearm origin (FF, MF, RF, LF), their radius,
+    #: and the fingertips' depth below the forearm origin (measured in the rake posture).
+    fingers = np.array([[0.3795, 0.033], [0.3835, 0.011], [0.3795, -0.011], [0.371, -0.0315]])
+    finger_radius = 0.008
+    tip_depth = 0.109
+    tip_clearance = 0.015  # fingertips above the table while pushing
 
     def __init__(self, env: Any, **kwargs: Any) -> None:
         super().__init__(env, **kwargs)
+        self.rake_hand = self._posture(env, {f"{f}J2": 1.571 for f in ("FF", "MF", "RF", "LF")})
         self.shape = self.task.obj.shape
         self.half = float(self.task.obj.half_size)
         self.table_z = float(self.top[2])
@@ -56,6 +68,14 @@ class _HandTeacher(ScriptedTeacher):
             [k for k, n in enumerate(names) if n[-4:-2] in ("FF", "MF", "RF", "LF") and n.endswith("J2")]
         )
 
+    def _pusher(self, d: np.ndarray) -> tuple[np.ndarray, float]:
+        """Centre (from the forearm, xy) of the finger(s) leading along ``d`` and their half span across it."""
+        score = self.fingers @ d
+        lead = self.fingers[score > score.max() - 0.004]
+        across = np.array([-d[1], d[0]])
+        span = float(np.ptp(lead @ across)) / 2 if len(lead) > 1 else 0.0
+        return lead.mean(axis=0), span
+
     def _move(self, target: np.ndarray, forearm: np.ndarray, gain: float, max_step: float) -> np.ndarray:
         """Forearm action covering ``gain`` of the way to ``target``, at most ``max_step`` m per axis."""
         delta = np.clip(gain * (target - forearm), -max_step, max_step)
@@ -84,7 +104,9 @@ class HandPickAndPlaceTeacher(_HandTeacher):
     ``descend`` (grasp point onto the object centre; back to ``above`` if it moved), ``close`` (forearm
     held still, hand to the grasp posture for 12 steps), ``lift``, ``carry`` (the object, not the hand,
     steered to the goal, travelling 6 cm above the table; table goals are held 2 cm up) and ``hold``; from
-    ``lift`` on, losing the object sends it back to ``rise``.
+    ``lift`` on, losing the object sends it back to ``rise``. With ``via_prob``:
+    ``via_above`` / ``via_lower`` first (the rake's leading fingertip visits the episode's via point beside
+    the object), then ``rise``. No touches (``touch_prob``).
 
     The grasp point is found from the forearm position (exact: the slide coordinates) plus the grasp
     site's rest offset, as in :meth:`tbc.envs.hand.HandRobot.scripted_grasp`.
@@ -102,7 +124,9 @@ class HandPickAndPlaceTeacher(_HandTeacher):
         1.0
     """
 
-    phases = ("start", "rise", "above", "descend", "close", "lift", "carry", "hold")
+    phases = ("start", "rise", "above", "descend", "close", "lift", "carry", "hold", "via_above", "via_lower")
+    supports_via = True
+    supports_touch = False  # the fingertips' height is known only kinematically: a touch could not tell contact
     hover = 0.08
     close_steps = 12
     lift_height = 0.06
@@ -126,8 +150,12 @@ class HandPickAndPlaceTeacher(_HandTeacher):
         rest_z = self.table_z + self.half
         if phase == "start":  # an episode may start with the object already in the hand (grasped starts)
             in_hand = np.linalg.norm(obj - (forearm + self.offset)) < 0.08 and obj[2] > rest_z + 0.02
-            phase = "carry" if in_hand else "rise"
+            if in_hand:  # no via point: it would drop the object
+                self._memory["via_on"][i] = False
+            phase = "carry" if in_hand else "via_above" if self.via_target(i, obj) is not None else "rise"
             self._set_phase(i, phase)
+        if phase in ("via_above", "via_lower"):
+            return self._via(i, forearm, obj, obs, goal)
         if phase == "rise":
             target = forearm.copy()
             target[2] = grasp_at[2] + self.hover
@@ -181,6 +209,37 @@ class HandPickAndPlaceTeacher(_HandTeacher):
         return np.r_[self.hold_hand, self._move(forearm + (aim - obj), forearm, 0.5, 0.02)]
 
 
+    def _via(self, i: int, forearm: np.ndarray, obj: np.ndarray, obs: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """Visit the via point with the rake's fingertips (the Push teacher's pusher), then start the task.
+
+        The leading finger for a push from the via point towards the object goes to the point, its tip
+        lowered by ``half - tip_clearance`` (a via point at the object centre's height puts the tip where
+        :class:`HandPushTeacher` pushes, 1.5 cm above the table).
+        """
+        d = (obj - self.via_target(i, obj))[:2]
+        finger, _ = self._pusher(d / max(float(np.linalg.norm(d)), 1e-6))
+        drop = self.half - self.tip_clearance
+        tips = forearm + np.r_[finger, -self.tip_depth]
+        step = self._via_progress(i, tips + [0.0, 0.0, drop], obj)
+        if step is None:
+            self._set_phase(i, "rise")
+            return self._act(i, obs, goal)
+        via, lowering = step
+        at = via - np.r_[finger, -self.tip_depth + drop]  # forearm position that puts the tip on the point
+        if lowering:
+            return np.r_[self.rake_hand, self._move(at, forearm, 0.7, 0.03)]
+        clear = obj[2] + self.half + 0.02 + self.tip_depth  # forearm height with the tips over the object
+        above = np.r_[at[:2], max(at[2] + 0.06, clear)]
+        if np.linalg.norm((above - forearm)[:2]) < 0.01:
+            self._set_phase(i, "via_lower")
+        if forearm[2] < clear - 0.01 and np.linalg.norm((above - forearm)[:2]) > 0.02:
+            return np.r_[self.rake_hand, self._move(np.r_[forearm[:2], above[2]], forearm, 1.0, 0.05)]  # clear it
+        return np.r_[self.rake_hand, self._move(above, forearm, 0.7, 0.05)]
+
+    def _object_position(self, obs: np.ndarray) -> np.ndarray:
+        return obs[63:66]
+
+
 class HandPushTeacher(_HandTeacher):
     """Shadow Hand Push (box or sphere): a rake of four fingertips pushes the object along the goal line.
 
@@ -208,12 +267,6 @@ class HandPushTeacher(_HandTeacher):
     """
 
     phases = ("rise", "above", "lower", "push", "hold")
-    #: Fingertip discs in the rake posture, (x, y) from the forearm origin (FF, MF, RF, LF), their radius,
-    #: and the fingertips' depth below the forearm origin (measured in the rake posture).
-    fingers = np.array([[0.3795, 0.033], [0.3835, 0.011], [0.3795, -0.011], [0.371, -0.0315]])
-    finger_radius = 0.008
-    tip_depth = 0.109
-    tip_clearance = 0.015  # fingertips above the table while pushing
     margin = 0.02  # gap between finger and object at the pre-push point
     push_gain = 0.5
     push_speed = 0.02  # m per step
@@ -222,7 +275,6 @@ class HandPushTeacher(_HandTeacher):
 
     def __init__(self, env: Any, **kwargs: Any) -> None:
         super().__init__(env, **kwargs)
-        self.rake_hand = self._posture(env, {f"{f}J2": 1.571 for f in ("FF", "MF", "RF", "LF")})
         self.push_z = self.table_z + self.tip_clearance + self.tip_depth
         self.travel_z = self.table_z + 2 * self.half + 0.025 + self.tip_depth
         # a box can present its corner: keep the pre-push point clear of its half diagonal
@@ -234,14 +286,6 @@ class HandPushTeacher(_HandTeacher):
         if "dir" not in self._memory:
             self._memory.update(dir=np.zeros((n, 2)), dir_set=np.zeros(n, dtype=bool))
         self._memory["dir_set"][mask] = False
-
-    def _pusher(self, d: np.ndarray) -> tuple[np.ndarray, float]:
-        """Centre (from the forearm, xy) of the finger(s) leading along ``d`` and their half span across it."""
-        score = self.fingers @ d
-        lead = self.fingers[score > score.max() - 0.004]
-        across = np.array([-d[1], d[0]])
-        span = float(np.ptp(lead @ across)) / 2 if len(lead) > 1 else 0.0
-        return lead.mean(axis=0), span
 
     def _act(self, i: int, obs: np.ndarray, goal: np.ndarray) -> np.ndarray:
         forearm, obj = obs[0:3], obs[63:66]
