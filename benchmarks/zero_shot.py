@@ -69,6 +69,8 @@ def main() -> None:
         suffix += f"_via{args.via_prob:g}"
     if args.touch_prob:
         suffix += f"_touch{args.touch_prob:g}"
+    if args.twins != 5000:  # the size keeps the plain folder names
+        suffix += f"_n{args.twins}"
     root = RUNS / (pair + suffix)
     twins_dir = RUNS.parent / "twins" / (pair + suffix)  # made by benchmarks/twins.py; resumed or generated here
     twins = generate_twins(TwinConfig(f"tbc/{args.teacher}PickAndPlace-v0", f"tbc/{args.student}PickAndPlace-v0",
