@@ -49,6 +49,8 @@ def main() -> None:
                         help="Fetch teacher start heights sampled per twin episode (robot_kwargs start_height)")
     parser.add_argument("--via-prob", type=float, default=0.0,
                         help="share of twin episodes that first visit a random via point beside the object")
+    parser.add_argument("--via-body", choices=("default", "pusher"), default="default",
+                        help="which body of each teacher visits the via points (tbc.teachers.ScriptedTeacher)")
     parser.add_argument("--touch-prob", type=float, default=0.0,
                         help="share of twin episodes that first touch the table at a random point (button presses)")
     parser.add_argument("--hidden", type=int, nargs="+", default=[60, 60], help="autoencoder hidden widths")
@@ -66,7 +68,7 @@ def main() -> None:
         suffix = f"_start{args.teacher_start[0]:g}-{args.teacher_start[1]:g}"
         teacher_kwargs = {"robot_kwargs": {"start_height": list(args.teacher_start)}}
     if args.via_prob:
-        suffix += f"_via{args.via_prob:g}"
+        suffix += f"_via{args.via_prob:g}" + ("" if args.via_body == "default" else f"_{args.via_body}")
     if args.touch_prob:
         suffix += f"_touch{args.touch_prob:g}"
     if args.twins != 5000:  # the size keeps the plain folder names
@@ -75,7 +77,7 @@ def main() -> None:
     twins_dir = RUNS.parent / "twins" / (pair + suffix)  # made by benchmarks/twins.py; resumed or generated here
     twins = generate_twins(TwinConfig(f"tbc/{args.teacher}PickAndPlace-v0", f"tbc/{args.student}PickAndPlace-v0",
                                       n_episodes=args.twins, seed=args.seed, workers=args.workers, chunk_size=50,
-                                      teacher_kwargs=teacher_kwargs, via_prob=args.via_prob,
+                                      teacher_kwargs=teacher_kwargs, via_prob=args.via_prob, via_body=args.via_body,
                                       touch_prob=args.touch_prob),
                            twins_dir)
     cfg = SharedSpaceConfig(cycles=args.cycles, epochs_per_cycle=args.epochs, lr=args.lr, seed=args.seed,
@@ -109,7 +111,7 @@ def main() -> None:
     write_result(args.name, seeds=[args.seed], metrics=metrics,
                  extra={"twins": args.twins, "shared_space": json.loads(json.dumps(dataclasses.asdict(cfg), default=str)),
                         "tracking_gain": tr.tracker.gain, "teacher_kwargs": teacher_kwargs,
-                        "via_prob": args.via_prob, "touch_prob": args.touch_prob, "model": str(model_path), "anchor": args.anchor,
+                        "via_prob": args.via_prob, "via_body": args.via_body, "touch_prob": args.touch_prob, "model": str(model_path), "anchor": args.anchor,
                         "hold": args.hold, "squeeze_below": args.squeeze_below, "teacher_task": args.teacher_task,
                         "parked_at_start": args.parked_at_start, "press_dwell": args.press_dwell,
                         "press_lift": args.press_lift,

@@ -119,11 +119,37 @@ def test_hand_via_points_match_the_twin_yumi_and_put_the_rake_fingertip_on_them(
         assert r == 0.0  # the Pick & Place is still done
 
 
+def test_yumi_pusher_via_puts_the_leading_gripper_on_the_point():
+    env = gym.make("tbc/YumiConstrainedPickAndPlace-v0")
+    default, pusher = (make_teacher(env, seed=4, via_prob=1.0, via_body=b) for b in ("default", "pusher"))
+    for ep in (0, 3):  # via offsets (0.046, 0.048) and (0.008, 0.062): a gripper leads both pushes
+        closest = {}
+        for name, teacher in (("default", default), ("pusher", pusher)):
+            obs, _ = env.reset(seed=ep)
+            teacher.act(obs, first=True)
+            best = np.inf
+            for _ in range(30):
+                o = obs["observation"]
+                if teacher.phase(0) == "via_lower":
+                    via = teacher.via_target(0, o[18:21])
+                    lead = pusher._leading_gripper(o[18:21] - via)
+                    left, right = o[6:9], o[9:12]
+                    gripper = left if lead[1] > 0 else right
+                    best = min(best, float(np.linalg.norm((gripper - via)[:2])))
+                obs, *_ = env.step(teacher.act(obs))
+            closest[name] = best
+        assert closest["pusher"] < 0.012 and closest["pusher"] < 0.5 * closest["default"], closest
+    np.testing.assert_array_equal(pusher._leading_gripper(np.array([1.0, 0.0, 0.0])), np.zeros(3))  # along x: both
+    np.testing.assert_allclose(pusher._leading_gripper(np.array([0.0, -1.0, 0.0])), [0.0, -pusher.squeeze_gap / 2, 0.0])
+
+
 def test_via_prob_errors():
     with pytest.raises(ValueError, match="via_prob"):
         make_teacher(gym.make("tbc/FetchPickAndPlace-v0"), via_prob=1.5)
     with pytest.raises(ValueError, match="no via-point phase"):
         make_teacher(gym.make("tbc/FetchPush-v0"), via_prob=0.5)
+    with pytest.raises(ValueError, match="via_body"):
+        make_teacher(gym.make("tbc/FetchPickAndPlace-v0"), via_prob=0.5, via_body="elbow")
 
 
 def test_touches_are_shared_by_twin_teachers_and_stop_at_each_robots_table():

@@ -100,6 +100,12 @@ def test_via_prob_config_and_effect(tmp_path):
     assert not torch.equal(plain.data["teacher", "observation"], via.data["teacher", "observation"])
 
 
+def test_via_body_config():
+    with pytest.raises(ValueError, match="via_body"):
+        TwinConfig(*PAIR, n_episodes=1, via_prob=0.5, via_body="elbow")
+    assert TwinConfig(*PAIR, n_episodes=1, via_prob=0.5, via_body="pusher").via_body == "pusher"
+
+
 def test_touch_prob_config():
     with pytest.raises(ValueError, match="touch_prob"):
         TwinConfig(*PAIR, n_episodes=1, touch_prob=1.5)

@@ -62,6 +62,8 @@ class TwinConfig:
         touch_prob: Share of twin episodes in which both teachers first touch the table at the same random
             point, each until its own table stops it (see :class:`~tbc.teachers.ScriptedTeacher`): proxy
             data for the contact heights of pressing (the button task).
+        via_body: Which body of each teacher visits the via points (``"default"`` or ``"pusher"``, see
+            :class:`~tbc.teachers.ScriptedTeacher`).
         max_attempts: Give up after this many attempts (guards against a task nobody solves).
         teacher_kwargs: Keyword arguments of the teacher env (``gym.make(teacher_id, **teacher_kwargs)``),
             e.g. ``{"robot_kwargs": {"start_height": (0.0, 0.2)}}`` for Fetch start heights that cover
@@ -84,6 +86,7 @@ class TwinConfig:
     teacher_noise: float = 0.0
     via_prob: float = 0.0
     touch_prob: float = 0.0
+    via_body: str = "default"
     max_attempts: int | None = None
     teacher_kwargs: dict[str, Any] = field(default_factory=dict)
     student_kwargs: dict[str, Any] = field(default_factory=dict)
@@ -103,6 +106,8 @@ class TwinConfig:
         if isinstance(self.via_prob, bool) or not isinstance(self.via_prob, (int, float)) \
                 or not 0.0 <= self.via_prob <= 1.0:
             raise ValueError(f"TwinConfig.via_prob must be a number in [0, 1], got {self.via_prob!r}")
+        if self.via_body not in ("default", "pusher"):
+            raise ValueError(f"TwinConfig.via_body must be 'default' or 'pusher', got {self.via_body!r}")
         if isinstance(self.touch_prob, bool) or not isinstance(self.touch_prob, (int, float)) \
                 or not 0.0 <= self.touch_prob <= 1.0:
             raise ValueError(f"TwinConfig.touch_prob must be a number in [0, 1], got {self.touch_prob!r}")
@@ -227,7 +232,8 @@ def _chunk_setup(config: TwinConfig, chunk: int) -> tuple[dict[str, Any], dict[s
     envs = _ENV_CACHE[key]
     teachers = {k: make_teacher(e, noise=config.teacher_noise, seed=config.seed + chunk,
                                 **({"via_prob": config.via_prob} if config.via_prob else {}),
-                                **({"touch_prob": config.touch_prob} if config.touch_prob else {}))
+                                **({"touch_prob": config.touch_prob} if config.touch_prob else {}),
+                                **({"via_body": config.via_body} if config.via_body != "default" else {}))
                 for k, e in envs.items()}
     return envs, teachers, envs[config.spec_from].unwrapped
 

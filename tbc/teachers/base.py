@@ -44,6 +44,10 @@ class ScriptedTeacher(TensorDictModuleBase):
             gripper straight up to this height above the table [m] (default 0: go on at once). A student
             with wide grippers that opens them at the button pushes away the object that has just appeared
             beside it.
+        via_body: Which body visits a via point: ``"default"`` (the grasp point: Fetch's gripper, the
+            YuMi's grasp centre, the Hand's leading rake fingertip) or ``"pusher"`` (the body that would
+            push from the via point towards the object: for the YuMi the gripper that leads along that
+            direction, its grasp centre then half the gap further back; the others as by default).
 
     Example:
         >>> import gymnasium as gym
@@ -78,7 +82,8 @@ class ScriptedTeacher(TensorDictModuleBase):
     out_keys = ["action", "teacher_phase"]
 
     def __init__(self, env: Any, *, noise: float = 0.0, seed: int | None = None, via_prob: float = 0.0,
-                 touch_prob: float = 0.0, press_dwell: int = 0, press_lift: float = 0.0) -> None:
+                 touch_prob: float = 0.0, press_dwell: int = 0, press_lift: float = 0.0,
+                 via_body: str = "default") -> None:
         super().__init__()
         if noise < 0:
             raise ValueError(f"noise must be >= 0, got {noise!r}")
@@ -96,6 +101,9 @@ class ScriptedTeacher(TensorDictModuleBase):
         self.action_dim = int(u.robot.action_dim)
         self.noise = float(noise)
         self._rng = np.random.default_rng(seed)
+        if via_body not in ("default", "pusher"):
+            raise ValueError(f"via_body must be 'default' or 'pusher', got {via_body!r}")
+        self.via_body = via_body
         self.via_prob = float(via_prob)
         self._via_rng = np.random.default_rng(None if seed is None else [int(seed), 0x7669])
         self.touch_prob = float(touch_prob)

@@ -184,6 +184,8 @@ class YumiConstrainedTeacher(ScriptedTeacher):
             self._set_phase(i, "press" if self.has_button and obj[2] < self.top[2] - 0.1 else "approach")
             return self.plan(i, grasp, gap, obj, goal)
         via, lowering = step
+        if self.via_body == "pusher" and not self._memory["touch_on"][i]:
+            via = via - self._leading_gripper(obj - via)
         if lowering:
             return self._toward(via, grasp, self.max_speed), self.squeeze_gap
         target = via + [0.0, 0.0, self.hover]
@@ -192,6 +194,15 @@ class YumiConstrainedTeacher(ScriptedTeacher):
         if grasp[2] < obj[2] + 0.6 * self.hover and np.linalg.norm((target - grasp)[:2]) > 0.02:
             target = np.r_[grasp[:2], obj[2] + self.hover]  # clear the object before moving sideways
         return self._toward(target, grasp, self.max_speed), self.squeeze_gap
+
+    def _leading_gripper(self, direction: np.ndarray) -> np.ndarray:
+        """Offset from the grasp centre of the gripper that leads a push along ``direction`` (xy) at the
+        squeeze gap: the grippers sit side by side along y, so it is ``(0, +-gap / 2, 0)``, or ``0`` (the
+        pair pushes together) when neither leads by more than 4 mm."""
+        d = direction[:2] / max(float(np.linalg.norm(direction[:2])), 1e-9)
+        if self.squeeze_gap * abs(d[1]) <= 0.004:
+            return np.zeros(3)
+        return np.array([0.0, np.sign(d[1]) * self.squeeze_gap / 2, 0.0])
 
     def _approach(self, i: int, grasp: np.ndarray, gap: float, obj: np.ndarray) -> tuple[np.ndarray, float]:
         lateral = float(np.linalg.norm((obj - grasp)[:2]))
