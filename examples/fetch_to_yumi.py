@@ -40,8 +40,8 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--via-prob", type=float, default=None,
                         help="share of twin episodes with a via point beside the object (default: 0.5 for a Push "
-                             "target task, where it nearly tripled zero-shot success, else 0; the Shadow Hand's "
-                             "teachers have no via points)")
+                             "target task with Fetch, where it nearly tripled zero-shot success, else 0; with the "
+                             "Shadow Hand they halved it on tuning seeds)")
     parser.add_argument("--touch-prob", type=float, default=None,
                         help="share of twin episodes that first touch the table (default: 0.3 for the button task, "
                              "where the translated press needs each robot's contact height, else 0)")
