@@ -53,6 +53,9 @@ def main() -> None:
                         help="which body of each teacher visits the via points (tbc.teachers.ScriptedTeacher)")
     parser.add_argument("--touch-prob", type=float, default=0.0,
                         help="share of twin episodes that first touch the table at a random point (button presses)")
+    parser.add_argument("--initial-alignment", choices=("linear", "phases"), default="linear",
+                        help="pairs of the first autoencoder cycle: linear time alignment, or anchored where both "
+                             "teachers enter the same phase (tbc.alignment.phase_path)")
     parser.add_argument("--hidden", type=int, nargs="+", default=[60, 60], help="autoencoder hidden widths")
     parser.add_argument("--latent", type=int, default=15, help="shared latent size")
     parser.add_argument("--name", default="zero_shot", help="results/<name>.json")
@@ -81,10 +84,12 @@ def main() -> None:
                                       touch_prob=args.touch_prob),
                            twins_dir)
     cfg = SharedSpaceConfig(cycles=args.cycles, epochs_per_cycle=args.epochs, lr=args.lr, seed=args.seed,
-                            hidden=tuple(args.hidden), latent_dim=args.latent)
+                            hidden=tuple(args.hidden), latent_dim=args.latent,
+                            initial_alignment=args.initial_alignment)
     root.mkdir(parents=True, exist_ok=True)
     arch = "" if (args.hidden, args.latent) == ([60, 60], 15) else \
         f"_h{'-'.join(map(str, args.hidden))}_z{args.latent}"
+    arch += "" if args.initial_alignment == "linear" else f"_{args.initial_alignment}"
     model_path = root / f"ae_c{args.cycles}_e{args.epochs}_lr{args.lr:g}_s{args.seed}{arch}.pt"
     if model_path.exists():  # same twins and settings: reuse the trained model and its history
         from tbc.models import PairedAutoencoder

@@ -87,6 +87,10 @@ class SharedSpaceConfig:
         realign: Realign the training pairs by DTW in the latent space after each cycle. If false every
             cycle trains on the linear alignment, so with ``reinit_each_cycle`` the cycles are independent
             restarts (other initialisation and batch order) among which the best is selected.
+        initial_alignment: The pairs of the first cycle (and of every cycle without ``realign``):
+            ``"linear"`` (linear time alignment) or ``"phases"`` (the ``initial_paths`` given to
+            :func:`train_shared_space`, e.g. :func:`tbc.alignment.phase_path` of the twin teachers' phases;
+            :func:`tbc.pipeline.fit_shared_space` computes them).
         dtw_band: Sakoe-Chiba half-width for the realignment (``None``: exact, unconstrained DTW).
         dtw_parallel: Run the DTW over numba's threads.
         hidden: Encoder hidden widths (decoder mirrored).
@@ -109,6 +113,7 @@ class SharedSpaceConfig:
     val_fraction: float = 0.2
     reinit_each_cycle: bool = True
     realign: bool = True
+    initial_alignment: str = "linear"
     dtw_band: int | None = None
     dtw_parallel: bool = False
     hidden: tuple[int, ...] = (60, 60)
@@ -138,6 +143,8 @@ class SharedSpaceConfig:
         for name in ("reinit_each_cycle", "realign", "dtw_parallel"):
             if not isinstance(getattr(self, name), bool):
                 raise bad(name, "a bool")
+        if self.initial_alignment not in ("linear", "phases"):
+            raise bad("initial_alignment", "'linear' or 'phases'")
         if self.dtw_band is not None and (
             isinstance(self.dtw_band, bool) or not isinstance(self.dtw_band, int) or self.dtw_band < 0
         ):
@@ -233,6 +240,22 @@ def _check_episodes(eps: Sequence[Any], name: str) -> list[np.ndarray]:
     dims = {a.shape[1] for a in out}
     if len(dims) > 1:
         raise ValueError(f"all episodes of {name} must have the same number of features, got {sorted(dims)}")
+    return out
+
+
+def _check_paths(paths: Sequence[np.ndarray], eps_a: list[np.ndarray], eps_b: list[np.ndarray]) -> list[np.ndarray]:
+    """Validate one warping path per episode pair (start, end, monotone steps of at most one)."""
+    if len(paths) != len(eps_a):
+        raise ValueError(f"initial_paths must hold one path per episode pair ({len(eps_a)}), got {len(paths)}")
+    out = []
+    for k, (p, a, b) in enumerate(zip(paths, eps_a, eps_b, strict=True)):
+        p = np.asarray(p, dtype=np.int64)
+        steps = np.diff(p, axis=0) if p.ndim == 2 and len(p) > 1 else np.zeros((0, 2), np.int64)
+        if (p.ndim != 2 or p.shape[1] != 2 or p[0].tolist() != [0, 0] or p[-1].tolist() != [len(a) - 1, len(b) - 1]
+                or (steps < 0).any() or (steps > 1).any() or (steps.sum(axis=1) == 0).any()):
+            raise ValueError(f"initial_paths[{k}] is not a warping path from (0, 0) to ({len(a) - 1}, {len(b) - 1}) "
+                             f"advancing by 0 or 1 step per episode")
+        out.append(p)
     return out
 
 
@@ -354,6 +377,7 @@ def train_shared_space(
     history_path: str | os.PathLike | None = None,
     checkpoint_path: str | os.PathLike | None = None,
     progress: bool = True,
+    initial_paths: Sequence[np.ndarray] | None = None,
 ) -> SharedSpaceResult:
     """Learn the shared feature space from twin episodes (see the module docstring for the procedure).
 
@@ -371,6 +395,8 @@ def train_shared_space(
             continues at the first unfinished cycle and returns bit-identical weights and the same
             history (timings aside) as an uninterrupted run.
         progress: Show a tqdm progress bar over epochs.
+        initial_paths: One warping path per episode pair (``[k, 2]``, from ``(0, 0)`` to the two
+            episodes' last steps), required by ``initial_alignment="phases"`` and refused otherwise.
 
     Returns:
         A :class:`SharedSpaceResult`; the same seed and data give the same result.
@@ -422,6 +448,13 @@ def train_shared_space(
     model.fit_scalers(np.concatenate(tr_a), np.concatenate(tr_b))
     train, val = _Split(model, tr_a, tr_b), _Split(model, va_a, va_b)
     train_paths = train.linear_paths
+    if (initial_paths is not None) != (cfg.initial_alignment == "phases"):
+        raise ValueError(f"initial_paths must be given exactly when initial_alignment is 'phases' "
+                         f"(initial_alignment={cfg.initial_alignment!r}, initial_paths "
+                         f"{'given' if initial_paths is not None else 'not given'})")
+    if initial_paths is not None:
+        initial = _check_paths(initial_paths, eps_a, eps_b)
+        train_paths = [initial[i] for i in train_idx]
 
     history: list[dict[str, Any]] = []
     best_score, best_cycle, best_state, best_paths = -math.inf, -1, None, train_paths
@@ -438,8 +471,9 @@ def train_shared_space(
     ckpt = None if checkpoint_path is None else Path(checkpoint_path)
     identity: dict[str, Any] = {}
     if ckpt is not None:
+        data = {"a": eps_a, "b": eps_b, **({} if initial_paths is None else {"paths": list(initial)})}
         identity = {"config": json.dumps(asdict(cfg), sort_keys=True), "layout": model.layout,
-                    "data_sha256": digest({"a": eps_a, "b": eps_b})}
+                    "data_sha256": digest(data)}
         if ckpt.exists():
             state = _load_checkpoint(ckpt, identity, cfg.cycles)
             model.load_state_dict(state["model"])

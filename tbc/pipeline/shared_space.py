@@ -5,10 +5,12 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from tbc.data import TwinDataset
 from tbc.models.shared_space import SharedSpaceConfig, SharedSpaceResult, train_shared_space
 
-__all__ = ["fit_shared_space"]
+__all__ = ["fit_shared_space", "twin_phase_paths"]
 
 
 def fit_shared_space(dataset: TwinDataset | str | Path, config: SharedSpaceConfig | None = None, *,
@@ -55,10 +57,44 @@ def fit_shared_space(dataset: TwinDataset | str | Path, config: SharedSpaceConfi
     history = None if out_path is None else Path(str(out_path) + ".history.json")
     if checkpoint_path is None and out_path is not None:
         checkpoint_path = Path(str(out_path) + ".ckpt")
+    paths = None
+    if config is not None and config.initial_alignment == "phases":
+        paths = twin_phase_paths(ds)
     res = train_shared_space(eps_a, eps_b, config, layout=layout, select_fn=select_fn, history_path=history,
-                             checkpoint_path=checkpoint_path, progress=progress)
+                             checkpoint_path=checkpoint_path, progress=progress, initial_paths=paths)
     if out_path is not None:
         res.model.save(out_path)
         if checkpoint_path is not None:
             Path(checkpoint_path).unlink(missing_ok=True)
     return res
+
+
+def twin_phase_paths(dataset: TwinDataset) -> list[np.ndarray]:
+    """Phase-anchored warping paths (:func:`tbc.alignment.phase_path`) of every twin pair of a dataset.
+
+    The phase names are those of the scripted teachers that made the dataset (``make_teacher`` of each
+    role's env id).
+
+    Example:
+        >>> import tempfile
+        >>> from tbc.data import TwinConfig, generate_twins
+        >>> from tbc.pipeline.shared_space import twin_phase_paths
+        >>> ds = generate_twins(TwinConfig("tbc/FetchPickAndPlace-v0", "tbc/YumiConstrainedPickAndPlace-v0",
+        ...                                n_episodes=2, chunk_size=2), tempfile.mkdtemp(), progress=False)
+        >>> [p[-1].tolist() for p in twin_phase_paths(ds)]
+        [[50, 50], [50, 50]]
+    """
+    import gymnasium as gym
+
+    import tbc.envs  # noqa: F401
+    from tbc.alignment import phase_path
+    from tbc.teachers import make_teacher
+
+    names = {role: make_teacher(gym.make(dataset.meta["robots"][role]["env_id"])).phases
+             for role in ("teacher", "student")}
+    lengths = {role: dataset.data[role, "length"].numpy() for role in ("teacher", "student")}
+    phases = {role: dataset.data[role, "phase"].numpy() for role in ("teacher", "student")}
+    # ``length`` counts the stored steps (observations), as in :meth:`TwinDataset.features`
+    return [phase_path(phases["teacher"][i, : lengths["teacher"][i]], names["teacher"],
+                       phases["student"][i, : lengths["student"][i]], names["student"])
+            for i in range(len(dataset))]
