@@ -208,7 +208,6 @@ class HandPickAndPlaceTeacher(_HandTeacher):
             self._memory["anchor"][i] = forearm
         return np.r_[self.hold_hand, self._move(forearm + (aim - obj), forearm, 0.5, 0.02)]
 
-
     def _via(self, i: int, forearm: np.ndarray, obj: np.ndarray, obs: np.ndarray, goal: np.ndarray) -> np.ndarray:
         """Visit the via point with the rake's fingertips (the Push teacher's pusher), then start the task.
 
