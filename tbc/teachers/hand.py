@@ -235,9 +235,6 @@ class HandPickAndPlaceTeacher(_HandTeacher):
             return np.r_[self.rake_hand, self._move(np.r_[forearm[:2], above[2]], forearm, 1.0, 0.05)]  # clear it
         return np.r_[self.rake_hand, self._move(above, forearm, 0.7, 0.05)]
 
-    def _object_position(self, obs: np.ndarray) -> np.ndarray:
-        return obs[63:66]
-
 
 class HandPushTeacher(_HandTeacher):
     """Shadow Hand Push (box or sphere): a rake of four fingertips pushes the object along the goal line.
