@@ -21,10 +21,9 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import multiprocessing as mp
 from pathlib import Path
 
-from _common import RESULTS, seed_runs, write_result
+from _common import RESULTS, run_jobs, seed_runs, write_result
 
 ROOT = Path(__file__).resolve().parent.parent
 RUNS = ROOT / "runs" / "bc_online_drift"
@@ -115,9 +114,8 @@ def main() -> None:
         if not args.demos.is_file():
             raise SystemExit(f"no demo set at {args.demos}; make one with benchmarks/tbc_vs_scratch.py")
         jobs = [(v, s, args.env, args.demos, args.schedule_frames) for v in args.variants for s in args.seeds]
-        with mp.get_context("spawn").Pool(min(args.jobs, len(jobs))) as pool:
-            for out in pool.imap_unordered(run_one, jobs):
-                print("done", out, flush=True)
+        for out in run_jobs(run_one, jobs, args.jobs):
+            print("done", out, flush=True)
     print(merge(args.variants))
 
 

@@ -14,13 +14,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import multiprocessing as mp
 import signal
 import sys
 from pathlib import Path
 
 import numpy as np
-from _common import RESULTS, reached, run_minutes_per_100k, seed_runs, steps_to, write_result
+from _common import RESULTS, reached, run_jobs, run_minutes_per_100k, seed_runs, steps_to, write_result
 
 from tbc.cli import parse_overrides, success_level
 
@@ -137,9 +136,8 @@ def main() -> None:
     if not args.merge_only:
         jobs = [(e, s, args.frames, overrides, args.stop_at, args.variant) for e in args.env for s in args.seeds]
         signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))  # so that the pool's workers stop too
-        with mp.get_context("spawn").Pool(args.jobs) as pool:
-            for out in pool.imap_unordered(run_one, jobs):
-                print("finished", out, flush=True)
+        for out in run_jobs(run_one, jobs, args.jobs):
+            print("finished", out, flush=True)
     merge(args.env)
 
 

@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import multiprocessing as mp
 import signal
 import sys
 from pathlib import Path
@@ -29,6 +28,7 @@ from _common import (
     RESULTS,
     add_press_arguments,
     reached,
+    run_jobs,
     run_minutes_per_100k,
     seed_runs,
     steps_to,
@@ -365,12 +365,11 @@ def main() -> None:
         jobs = [(kind, seed, args.teacher, args.student, task, str(args.model), args.frames, args.scratch_frames, common,
                  overrides, args.variant, args.demo_set, args.extend_from, args.stop_at, args.scratch_variant,
                  scratch_overrides, translation) for task in args.tasks for seed in args.seeds for kind in args.kinds]
-        # SIGTERM must reach the workers too: SystemExit leaves the with block, whose exit terminates the pool
+        # SIGTERM must reach the workers too: SystemExit leaves the loop, which terminates them
         signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
-        with mp.get_context("spawn").Pool(min(args.jobs, len(jobs)), maxtasksperchild=1) as pool:
-            for out in pool.imap_unordered(run_one, jobs):
-                print("finished", out, flush=True)
-                merge(args.teacher, args.student, args.tasks)
+        for out in run_jobs(run_one, jobs, args.jobs, one_job_per_process=True):
+            print("finished", out, flush=True)
+            merge(args.teacher, args.student, args.tasks)
     metrics = merge(args.teacher, args.student, args.tasks)
     print(json.dumps(metrics, indent=2))
 

@@ -11,7 +11,8 @@ update (fused Adam). It bounds what removing the library overhead could gain, an
 alone per 100 k env steps at the default 40 updates per 100 steps.
 
 Part ``train``: :func:`tbc.training.train_ddpg` on ``tbc/FetchPush-v0`` for ``--frames`` steps, same seed,
-with ``collector="single"`` (collection and updates take turns on one core) and ``collector="multiasync"``
+for each ``--policy-delays`` value (TD3's delayed actor update; the update part also times the critic-only
+update it uses) with ``collector="single"`` (collection and updates take turns on one core) and ``collector="multiasync"``
 (one worker process collects the next cycle while the learner updates: two cores). Reported: minutes per
 100 k env steps (collection + updates, evaluation excluded) and the share of the learner's time spent
 waiting for data.
@@ -19,6 +20,7 @@ waiting for data.
 Usage::
 
     python benchmarks/update_cost.py [--frames 20000] [--parts update floor train] [--name update_cost]
+        [--fused-adam] [--collectors single multiasync] [--policy-delays 1 2] [--learner-threads 1]
 
 Writes ``benchmarks/results/<name>.json``. Run it on an otherwise idle machine (``floor`` compares within
 alternating rounds, so a loaded machine changes its times but less its ratio).
@@ -71,7 +73,7 @@ def _update_part(rounds: int, updates: int) -> dict[str, float]:
         "fused": (torch.optim.Adam(loss.actor_network_params.values(True, True), lr=cfg.actor_lr, fused=True),
                   torch.optim.Adam(loss.value_network_params.values(True, True), lr=cfg.critic_lr, fused=True)),
     }
-    times: dict[str, list[float]] = {k: [] for k in optims}
+    times: dict[str, list[float]] = {k: [] for k in (*optims, "fused_critic_only")}
     sample_times = []
     for _ in range(rounds):
         for name, (oa, oc) in optims.items():
@@ -79,6 +81,11 @@ def _update_part(rounds: int, updates: int) -> dict[str, float]:
             for _ in range(updates):
                 _update(loss, oa, oc, buffer.sample())
             times[name].append((time.perf_counter() - t0) / updates * 1e3)
+        oa, oc = optims["fused"]  # the update of DDPGConfig(policy_delay > 1) that skips the actor
+        t0 = time.perf_counter()
+        for _ in range(updates):
+            _update(loss, oa, oc, buffer.sample(), train_actor=False)
+        times["fused_critic_only"].append((time.perf_counter() - t0) / updates * 1e3)
         t0 = time.perf_counter()
         for _ in range(updates):
             buffer.sample()
@@ -153,23 +160,28 @@ def _floor_part(rounds: int, updates: int) -> dict[str, float]:
     return out
 
 
-def _train_part(frames: int, fused_adam: bool = False) -> dict[str, float]:
+def _train_part(frames: int, fused_adam: bool = False, collectors: tuple[str, ...] = ("single", "multiasync"),
+                policy_delays: tuple[int, ...] = (1,)) -> dict[str, float]:
     from tbc.training import DDPGConfig, train_ddpg
 
     out = {}
-    for collector in ("single", "multiasync"):
-        cfg = DDPGConfig("tbc/FetchPush-v0", seed=0, total_frames=frames, eval_every=frames, eval_episodes=10,
-                         collector=collector, fused_adam=fused_adam)
-        with tempfile.TemporaryDirectory() as tmp:
-            t0 = time.perf_counter()
-            res = train_ddpg(cfg, tmp, progress=False)
-            wall = time.perf_counter() - t0
-        t = res.timings
-        work = t["collect"] + t["update"]
-        out[f"minutes_per_100k/{collector}"] = round(work / res.frames * 1e5 / 60, 2)
-        out[f"share_waiting_for_data/{collector}"] = round(t["collect"] / work, 3)
-        out[f"wall_s/{collector}"] = round(wall, 1)
-    out["speedup_multiasync"] = round(out["minutes_per_100k/single"] / out["minutes_per_100k/multiasync"], 3)
+    for delay in policy_delays:
+        suffix = "" if delay == 1 else f"/policy_delay{delay}"
+        for collector in collectors:
+            cfg = DDPGConfig("tbc/FetchPush-v0", seed=0, total_frames=frames, eval_every=frames, eval_episodes=10,
+                             collector=collector, fused_adam=fused_adam, policy_delay=delay)
+            with tempfile.TemporaryDirectory() as tmp:
+                t0 = time.perf_counter()
+                res = train_ddpg(cfg, tmp, progress=False)
+                wall = time.perf_counter() - t0
+            t = res.timings
+            work = t["collect"] + t["update"]
+            out[f"minutes_per_100k/{collector}{suffix}"] = round(work / res.frames * 1e5 / 60, 2)
+            out[f"share_waiting_for_data/{collector}{suffix}"] = round(t["collect"] / work, 3)
+            out[f"wall_s/{collector}{suffix}"] = round(wall, 1)
+        if {"single", "multiasync"} <= set(collectors):
+            out[f"speedup_multiasync{suffix}"] = round(out[f"minutes_per_100k/single{suffix}"]
+                                                       / out[f"minutes_per_100k/multiasync{suffix}"], 3)
     return out
 
 
@@ -181,9 +193,15 @@ def main() -> None:
     parser.add_argument("--updates", type=int, default=100)
     parser.add_argument("--name", default="update_cost", help="results/<name>.json")
     parser.add_argument("--fused-adam", action="store_true", help="part train: DDPGConfig(fused_adam=True)")
+    parser.add_argument("--collectors", nargs="+", default=["single", "multiasync"], choices=["single", "multiasync"],
+                        help="part train: the collection backends to time")
+    parser.add_argument("--policy-delays", nargs="+", type=int, default=[1],
+                        help="part train: DDPGConfig.policy_delay values, each timed with every collector")
+    parser.add_argument("--learner-threads", type=int, default=1,
+                        help="torch threads of this (the learner's) process; collector workers keep one")
     args = parser.parse_args()
-    tbc.limit_threads(1)
-    metrics: dict[str, float] = {}
+    tbc.limit_threads(args.learner_threads)
+    metrics: dict[str, float] = {"learner_threads": args.learner_threads}
     if "update" in args.parts:
         metrics.update(_update_part(args.rounds, args.updates))
         print(metrics)
@@ -191,7 +209,7 @@ def main() -> None:
         metrics.update(_floor_part(args.rounds, args.updates))
         print(metrics)
     if "train" in args.parts:
-        metrics.update(_train_part(args.frames, args.fused_adam))
+        metrics.update(_train_part(args.frames, args.fused_adam, tuple(args.collectors), tuple(args.policy_delays)))
     path = write_result(args.name, seeds=[0], metrics=metrics)
     for k, v in metrics.items():
         print(f"{k}: {v}")

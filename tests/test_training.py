@@ -66,10 +66,11 @@ def test_multiasync_collector_trains(tmp_path):
     assert res.timings["update"] > 0
 
 
-@pytest.mark.parametrize(("fused", "priority"), [(False, "uniform"), (True, "uniform"), (False, "goal_motion")],
-                         ids=["adam", "fused_adam", "goal_motion_replay"])
-def test_resume_after_sigkill_is_exact(tmp_path, fused, priority):
-    cfg = {**TINY, "fused_adam": fused, "replay_priority": priority}
+@pytest.mark.parametrize(("fused", "priority", "delay"), [(False, "uniform", 1), (True, "uniform", 1),
+                                                         (False, "goal_motion", 1), (True, "uniform", 2)],
+                         ids=["adam", "fused_adam", "goal_motion_replay", "policy_delay"])
+def test_resume_after_sigkill_is_exact(tmp_path, fused, priority, delay):
+    cfg = {**TINY, "fused_adam": fused, "replay_priority": priority, "policy_delay": delay}
     train_ddpg(cfg, tmp_path / "ref", progress=False)
     killed = tmp_path / "killed"
     code = f"from tbc.training import train_ddpg; train_ddpg({cfg!r}, {str(killed)!r}, progress=False)"
@@ -207,6 +208,22 @@ def test_frozen_actor_and_normalizers(tmp_path):
     assert float(runs["thawed"][counts[0]]) < float(runs["free"][counts[0]])  # one cycle's data fewer
     with pytest.raises(ValueError, match="actor_frozen_frames must be >= 0"):
         DDPGConfig.from_dict({**cfg, "actor_frozen_frames": -1})
+
+
+def test_policy_delay_steps_the_actor_on_every_kth_update(tmp_path):
+    """``policy_delay=3`` with 4 updates per cycle: the actor steps on updates 0 and 3 of each cycle."""
+    cfg = {**TINY, "total_frames": 200, "checkpoint_every": 0, "eval_every": 1000, "eval_episodes": 1}
+    steps = {}
+    for delay in (1, 3):
+        train_ddpg({**cfg, "policy_delay": delay}, tmp_path / str(delay), progress=False)
+        state = torch.load(tmp_path / str(delay) / "checkpoint.pt", weights_only=False)
+        steps[delay] = {name: {float(s["step"]) for s in state[name]["state"].values()}
+                        for name in ("optim_actor", "optim_critic")}
+    cycles = 200 // 50
+    assert steps[1] == {"optim_actor": {4.0 * cycles}, "optim_critic": {4.0 * cycles}}
+    assert steps[3] == {"optim_actor": {2.0 * cycles}, "optim_critic": {4.0 * cycles}}
+    with pytest.raises(ValueError, match="policy_delay must be >= 1"):
+        DDPGConfig.from_dict({**cfg, "policy_delay": 0})
 
 
 def _build_loss_state(cfg):

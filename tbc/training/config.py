@@ -70,6 +70,11 @@ class DDPGConfig:
             ``"goal_motion"`` (in proportion to how far the achieved goal travelled, see
             :class:`tbc.replay_priority.GoalMotionPriority`).
         motion_clip: Path length (m) beyond which ``"goal_motion"`` favours an episode no more.
+        policy_delay: The actor learns on every ``policy_delay``-th update of a cycle (the first one
+            included) and the critic on all of them: TD3's delayed policy update (Fujimoto et al. 2018). An
+            update without the actor costs about half of one with it (6.1 against 11.9 ms for the default
+            networks here), so ``2`` cuts the update time by a quarter. The BC schedule advances with the
+            actor's updates. 1 (the default): every update trains both.
         fused_adam: Use ``torch.optim.Adam(fused=True)`` (one kernel per step over all parameters):
             1.2x faster updates measured on this CPU (``benchmarks/results/update_cost_update.json``), other
             rounding than the default Adam, so runs differ from unfused ones bit for bit. Off by default so
@@ -132,6 +137,7 @@ class DDPGConfig:
     normalizer_frozen_frames: int = 0
     guide_cycles: int = 0
     fused_adam: bool = False
+    policy_delay: int = 1
     n_steps: int = 1
     replay_priority: str = "uniform"
     motion_clip: float = 0.1
@@ -172,7 +178,7 @@ class DDPGConfig:
             if getattr(self, name) < 0:
                 raise ValueError(f"DDPGConfig.{name} must be >= 0, got {getattr(self, name)!r}")
         positive = ("total_frames", "episodes_per_cycle", "updates_per_cycle", "batch_size", "buffer_size",
-                    "eval_every", "eval_episodes", "bc_steps", "n_steps")
+                    "eval_every", "eval_episodes", "bc_steps", "n_steps", "policy_delay")
         for name in positive:
             if getattr(self, name) < 1:
                 raise ValueError(f"DDPGConfig.{name} must be >= 1, got {getattr(self, name)!r}")

@@ -310,8 +310,8 @@ def train_ddpg(
                 ac.goal_normalizer.update(batch["next", "achieved_goal"].reshape(-1, batch["desired_goal"].shape[-1]))
             timings["collect"] += time.perf_counter() - t0
             t0 = time.perf_counter()
-            stats = None
-            for _ in range(cfg.updates_per_cycle):
+            stats = actor_stats = None
+            for k in range(cfg.updates_per_cycle):
                 if cfg.demo_batch_size:  # the demo buffer may sit on another device than the learner
                     demo_rows = sample_with_demos(buffer, demo_buffer, 0, cfg.demo_batch_size).to(device)
                     if cfg.n_steps > 1 and buffer.steps_key not in demo_rows.keys(True):  # demos stay one-step
@@ -319,7 +319,10 @@ def train_ddpg(
                     sample = torch.cat([sample_with_demos(buffer, demo_buffer, cfg.batch_size, 0), demo_rows], 0)
                 else:
                     sample = buffer.sample()
-                stats = _update(loss, optim_actor, optim_critic, sample, train_actor=frames >= cfg.actor_frozen_frames)
+                train_actor = frames >= cfg.actor_frozen_frames and k % cfg.policy_delay == 0
+                stats = _update(loss, optim_actor, optim_critic, sample, train_actor=train_actor)
+                if train_actor:
+                    actor_stats = stats
             updater.step()
             sync_policy_weights(collector, ac.exploration_policy, collect_policy)
             timings["update"] += time.perf_counter() - t0
@@ -327,8 +330,9 @@ def train_ddpg(
             cycle += 1
             bar.update(batch.numel() + guided)
             if cycle % 10 == 0 and stats is not None:
-                for key in ("loss_actor", "loss_value", "loss_bc", "bc_weight"):
-                    logger.log_scalar(f"train/{key}", float(stats[key].detach()), step=frames)
+                for key in ("loss_actor", "loss_value", "loss_bc", "bc_weight"):  # the actor's terms: its last update
+                    source = actor_stats if actor_stats is not None and key != "loss_value" else stats
+                    logger.log_scalar(f"train/{key}", float(source[key].detach()), step=frames)
                 logger.log_scalar("train/success_rate_collect", float(batch["next", "is_success"].reshape(batch.shape)[..., -1].mean()), step=frames)
             if next_ckpt is not None and frames >= next_ckpt:
                 save()
