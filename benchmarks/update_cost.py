@@ -161,24 +161,29 @@ def _floor_part(rounds: int, updates: int) -> dict[str, float]:
 
 
 def _train_part(frames: int, fused_adam: bool = False, collectors: tuple[str, ...] = ("single", "multiasync"),
-                policy_delays: tuple[int, ...] = (1,)) -> dict[str, float]:
+                policy_delays: tuple[int, ...] = (1,), rounds: int = 1) -> dict[str, float]:
+    """Each (delay, collector) run ``rounds`` times, rounds alternating over the settings; medians."""
     from tbc.training import DDPGConfig, train_ddpg
 
-    out = {}
+    samples: dict[str, list[float]] = {}
+    for _ in range(rounds):
+        for delay in policy_delays:
+            suffix = "" if delay == 1 else f"/policy_delay{delay}"
+            for collector in collectors:
+                cfg = DDPGConfig("tbc/FetchPush-v0", seed=0, total_frames=frames, eval_every=frames, eval_episodes=10,
+                                 collector=collector, fused_adam=fused_adam, policy_delay=delay)
+                with tempfile.TemporaryDirectory() as tmp:
+                    t0 = time.perf_counter()
+                    res = train_ddpg(cfg, tmp, progress=False)
+                    wall = time.perf_counter() - t0
+                t = res.timings
+                work = t["collect"] + t["update"]
+                samples.setdefault(f"minutes_per_100k/{collector}{suffix}", []).append(work / res.frames * 1e5 / 60)
+                samples.setdefault(f"share_waiting_for_data/{collector}{suffix}", []).append(t["collect"] / work)
+                samples.setdefault(f"wall_s/{collector}{suffix}", []).append(wall)
+    out = {k: round(statistics.median(v), 3 if k.startswith("share") else 2) for k, v in samples.items()}
     for delay in policy_delays:
         suffix = "" if delay == 1 else f"/policy_delay{delay}"
-        for collector in collectors:
-            cfg = DDPGConfig("tbc/FetchPush-v0", seed=0, total_frames=frames, eval_every=frames, eval_episodes=10,
-                             collector=collector, fused_adam=fused_adam, policy_delay=delay)
-            with tempfile.TemporaryDirectory() as tmp:
-                t0 = time.perf_counter()
-                res = train_ddpg(cfg, tmp, progress=False)
-                wall = time.perf_counter() - t0
-            t = res.timings
-            work = t["collect"] + t["update"]
-            out[f"minutes_per_100k/{collector}{suffix}"] = round(work / res.frames * 1e5 / 60, 2)
-            out[f"share_waiting_for_data/{collector}{suffix}"] = round(t["collect"] / work, 3)
-            out[f"wall_s/{collector}{suffix}"] = round(wall, 1)
         if {"single", "multiasync"} <= set(collectors):
             out[f"speedup_multiasync{suffix}"] = round(out[f"minutes_per_100k/single{suffix}"]
                                                        / out[f"minutes_per_100k/multiasync{suffix}"], 3)
@@ -197,6 +202,8 @@ def main() -> None:
                         help="part train: the collection backends to time")
     parser.add_argument("--policy-delays", nargs="+", type=int, default=[1],
                         help="part train: DDPGConfig.policy_delay values, each timed with every collector")
+    parser.add_argument("--train-rounds", type=int, default=1,
+                        help="part train: rounds over the settings (alternating), medians reported")
     parser.add_argument("--learner-threads", type=int, default=1,
                         help="torch threads of this (the learner's) process; collector workers keep one")
     args = parser.parse_args()
@@ -209,7 +216,8 @@ def main() -> None:
         metrics.update(_floor_part(args.rounds, args.updates))
         print(metrics)
     if "train" in args.parts:
-        metrics.update(_train_part(args.frames, args.fused_adam, tuple(args.collectors), tuple(args.policy_delays)))
+        metrics.update(_train_part(args.frames, args.fused_adam, tuple(args.collectors), tuple(args.policy_delays),
+                                   args.train_rounds))
     path = write_result(args.name, seeds=[0], metrics=metrics)
     for k, v in metrics.items():
         print(f"{k}: {v}")
