@@ -210,6 +210,21 @@ def test_frozen_actor_and_normalizers(tmp_path):
         DDPGConfig.from_dict({**cfg, "actor_frozen_frames": -1})
 
 
+def test_n_steps_frames_switches_to_one_step_returns(tmp_path, monkeypatch):
+    """``n_steps=3, n_steps_frames=100``: 3-step samples in the cycles before 100 env steps, one-step after."""
+    import tbc.training.ddpg as ddpg
+
+    seen, real = [], ddpg._update
+    monkeypatch.setattr(ddpg, "_update", lambda loss, oa, oc, sample, **kw: (
+        seen.append("steps_to_next_obs" in sample.keys()), real(loss, oa, oc, sample, **kw))[1])
+    cfg = {**TINY, "total_frames": 200, "checkpoint_every": 0, "eval_every": 1000, "eval_episodes": 1,
+           "n_steps": 3, "n_steps_frames": 100}
+    train_ddpg(cfg, tmp_path, progress=False)
+    assert seen == [True] * 8 + [False] * 8  # 4 cycles of 50 steps, 4 updates each
+    with pytest.raises(ValueError, match="n_steps_frames .* needs n_steps > 1"):
+        DDPGConfig.from_dict({**cfg, "n_steps": 1})
+
+
 def test_policy_delay_steps_the_actor_on_every_kth_update(tmp_path):
     """``policy_delay=3`` with 4 updates per cycle: the actor steps on updates 0 and 3 of each cycle."""
     cfg = {**TINY, "total_frames": 200, "checkpoint_every": 0, "eval_every": 1000, "eval_episodes": 1}

@@ -66,6 +66,9 @@ class DDPGConfig:
             teacher (``guide`` argument of :func:`~tbc.training.train_ddpg`); its steps count as frames.
         n_steps: Length of the HER-relabelled returns of the agent buffer's samples (1: one-step TD, as
             HER baselines; see :class:`tbc.replay.EpisodeHERReplayBuffer`); demo rows stay one-step.
+        n_steps_frames: Use the ``n_steps`` returns only for the first this many online env steps, one-step
+            returns after (0: for the whole run). n-step returns spread a rare success back faster, which
+            helps a run take off, but their off-policy bias slows the climb once it has.
         replay_priority: How the agent buffer draws episodes: ``"uniform"`` (HER baselines) or
             ``"goal_motion"`` (in proportion to how far the achieved goal travelled, see
             :class:`tbc.replay_priority.GoalMotionPriority`).
@@ -139,6 +142,7 @@ class DDPGConfig:
     fused_adam: bool = False
     policy_delay: int = 1
     n_steps: int = 1
+    n_steps_frames: int = 0
     replay_priority: str = "uniform"
     motion_clip: float = 0.1
     make_kwargs: dict[str, Any] = field(default_factory=dict)
@@ -183,7 +187,7 @@ class DDPGConfig:
             if getattr(self, name) < 1:
                 raise ValueError(f"DDPGConfig.{name} must be >= 1, got {getattr(self, name)!r}")
         for name in ("checkpoint_every", "demo_batch_size", "pretrain_updates", "guide_cycles",
-                     "actor_frozen_frames", "normalizer_frozen_frames"):
+                     "actor_frozen_frames", "normalizer_frozen_frames", "n_steps_frames"):
             if getattr(self, name) < 0:
                 raise ValueError(f"DDPGConfig.{name} must be >= 0, got {getattr(self, name)!r}")
         for name in ("her_ratio", "polyak"):
@@ -199,6 +203,8 @@ class DDPGConfig:
             raise ValueError(f"DDPGConfig.batch_size ({self.batch_size}) must not exceed buffer_size ({self.buffer_size})")
         if self.pretrain_actor not in ("ddpg_bc", "bc"):
             raise ValueError(f"DDPGConfig.pretrain_actor must be 'ddpg_bc' or 'bc', got {self.pretrain_actor!r}")
+        if self.n_steps_frames and self.n_steps == 1:
+            raise ValueError(f"DDPGConfig.n_steps_frames ({self.n_steps_frames}) needs n_steps > 1, got n_steps=1")
         if self.replay_priority not in ("uniform", "goal_motion"):
             raise ValueError(f"DDPGConfig.replay_priority must be 'uniform' or 'goal_motion', got {self.replay_priority!r}")
         if not (math.isfinite(self.motion_clip) and self.motion_clip > 0):

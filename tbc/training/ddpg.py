@@ -311,10 +311,12 @@ def train_ddpg(
             timings["collect"] += time.perf_counter() - t0
             t0 = time.perf_counter()
             stats = actor_stats = None
+            if cfg.n_steps_frames:  # n-step returns early on, one-step from n_steps_frames on
+                buffer.n_steps = cfg.n_steps if frames < cfg.n_steps_frames else 1
             for k in range(cfg.updates_per_cycle):
                 if cfg.demo_batch_size:  # the demo buffer may sit on another device than the learner
                     demo_rows = sample_with_demos(buffer, demo_buffer, 0, cfg.demo_batch_size).to(device)
-                    if cfg.n_steps > 1 and buffer.steps_key not in demo_rows.keys(True):  # demos stay one-step
+                    if buffer.n_steps > 1 and buffer.steps_key not in demo_rows.keys(True):  # demos stay one-step
                         demo_rows.set(buffer.steps_key, torch.ones(*demo_rows.shape, 1, dtype=torch.long, device=device))
                     sample = torch.cat([sample_with_demos(buffer, demo_buffer, cfg.batch_size, 0), demo_rows], 0)
                 else:
