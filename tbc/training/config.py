@@ -75,8 +75,9 @@ class DDPGConfig:
         motion_clip: Path length (m) beyond which ``"goal_motion"`` favours an episode no more.
         policy_delay: The actor learns on every ``policy_delay``-th update of a cycle (the first one
             included) and the critic on all of them: TD3's delayed policy update (Fujimoto et al. 2018). An
-            update without the actor costs about half of one with it (6.1 against 11.9 ms for the default
-            networks here), so ``2`` cuts the update time by a quarter. The BC schedule advances with the
+            update without the actor costs about half of one with it (6.93 against 12.53 ms for the default
+            networks here, ``benchmarks/results/update_cost_policy_delay.json``), so ``2`` trains 1.3x faster;
+            on FetchPush it also learned more slowly (``BENCHMARKS.md``). The BC schedule advances with the
             actor's updates. 1 (the default): every update trains both.
         fused_adam: Use ``torch.optim.Adam(fused=True)`` (one kernel per step over all parameters):
             1.2x faster updates measured on this CPU (``benchmarks/results/update_cost_update.json``), other
