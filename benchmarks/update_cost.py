@@ -12,7 +12,8 @@ alone per 100 k env steps at the default 40 updates per 100 steps.
 
 Part ``train``: :func:`tbc.training.train_ddpg` on ``tbc/FetchPush-v0`` for ``--frames`` steps, same seed,
 for each ``--policy-delays`` value (TD3's delayed actor update; the update part also times the critic-only
-update it uses) with ``collector="single"`` (collection and updates take turns on one core) and ``collector="multiasync"``
+update it uses) and each ``--hiddens`` network size (both parts) with ``collector="single"``
+(collection and updates take turns on one core) and ``collector="multiasync"``
 (one worker process collects the next cycle while the learner updates: two cores). Reported: minutes per
 100 k env steps (collection + updates, evaluation excluded) and the share of the learner's time spent
 waiting for data.
@@ -21,6 +22,7 @@ Usage::
 
     python benchmarks/update_cost.py [--frames 20000] [--parts update floor train] [--name update_cost]
         [--fused-adam] [--collectors single multiasync] [--policy-delays 1 2] [--learner-threads 1]
+        [--hiddens 256,256,256 256,256]
 
 Writes ``benchmarks/results/<name>.json``. Run it on an otherwise idle machine (``floor`` compares within
 alternating rounds, so a loaded machine changes its times but less its ratio).
@@ -60,13 +62,39 @@ def _filled(cfg):
     return buffer, loss, optim_actor, optim_critic
 
 
-def _update_part(rounds: int, updates: int) -> dict[str, float]:
+def _hidden_suffix(hidden: tuple[int, ...]) -> str:
+    """The metric-name suffix of a network size: none for the default, ``/hidden256x256`` otherwise."""
+    from tbc.training.config import DDPGConfig
+
+    return "" if hidden == DDPGConfig("tbc/FetchPush-v0").hidden else "/hidden" + "x".join(map(str, hidden))
+
+
+def _parse_hidden(text: str) -> tuple[int, ...]:
+    try:
+        sizes = tuple(int(x) for x in text.split(","))
+    except ValueError:
+        sizes = ()
+    if not sizes or min(sizes) < 1:
+        raise argparse.ArgumentTypeError(f"--hiddens takes comma-separated positive layer widths like 256,256; got {text!r}")
+    return sizes
+
+
+def _update_part(rounds: int, updates: int, hiddens: tuple[tuple[int, ...], ...] = ((256, 256, 256),)
+                 ) -> dict[str, float]:
+    out: dict[str, float] = {}
+    for hidden in hiddens:
+        suffix = _hidden_suffix(hidden)
+        out.update({k + suffix: v for k, v in _update_part_one(rounds, updates, hidden).items()})
+    return out
+
+
+def _update_part_one(rounds: int, updates: int, hidden: tuple[int, ...]) -> dict[str, float]:
     import torch
 
     from tbc.training.config import DDPGConfig
     from tbc.training.ddpg import _update
 
-    cfg = DDPGConfig("tbc/FetchPush-v0")
+    cfg = DDPGConfig("tbc/FetchPush-v0", hidden=hidden)
     buffer, loss, optim_actor, optim_critic = _filled(cfg)
     optims = {
         "single_tensor": (optim_actor, optim_critic),
@@ -161,17 +189,19 @@ def _floor_part(rounds: int, updates: int) -> dict[str, float]:
 
 
 def _train_part(frames: int, fused_adam: bool = False, collectors: tuple[str, ...] = ("single", "multiasync"),
-                policy_delays: tuple[int, ...] = (1,), rounds: int = 1) -> dict[str, float]:
-    """Each (delay, collector) run ``rounds`` times, rounds alternating over the settings; medians."""
+                policy_delays: tuple[int, ...] = (1,), rounds: int = 1,
+                hiddens: tuple[tuple[int, ...], ...] = ((256, 256, 256),)) -> dict[str, float]:
+    """Each (hidden, delay, collector) run ``rounds`` times, rounds alternating over the settings; medians."""
     from tbc.training import DDPGConfig, train_ddpg
 
     samples: dict[str, list[float]] = {}
+    settings = [(hidden, delay) for hidden in hiddens for delay in policy_delays]
     for _ in range(rounds):
-        for delay in policy_delays:
-            suffix = "" if delay == 1 else f"/policy_delay{delay}"
+        for hidden, delay in settings:
+            suffix = ("" if delay == 1 else f"/policy_delay{delay}") + _hidden_suffix(hidden)
             for collector in collectors:
                 cfg = DDPGConfig("tbc/FetchPush-v0", seed=0, total_frames=frames, eval_every=frames, eval_episodes=10,
-                                 collector=collector, fused_adam=fused_adam, policy_delay=delay)
+                                 collector=collector, fused_adam=fused_adam, policy_delay=delay, hidden=hidden)
                 with tempfile.TemporaryDirectory() as tmp:
                     t0 = time.perf_counter()
                     res = train_ddpg(cfg, tmp, progress=False)
@@ -182,8 +212,8 @@ def _train_part(frames: int, fused_adam: bool = False, collectors: tuple[str, ..
                 samples.setdefault(f"share_waiting_for_data/{collector}{suffix}", []).append(t["collect"] / work)
                 samples.setdefault(f"wall_s/{collector}{suffix}", []).append(wall)
     out = {k: round(statistics.median(v), 3 if k.startswith("share") else 2) for k, v in samples.items()}
-    for delay in policy_delays:
-        suffix = "" if delay == 1 else f"/policy_delay{delay}"
+    for hidden, delay in settings:
+        suffix = ("" if delay == 1 else f"/policy_delay{delay}") + _hidden_suffix(hidden)
         if {"single", "multiasync"} <= set(collectors):
             out[f"speedup_multiasync{suffix}"] = round(out[f"minutes_per_100k/single{suffix}"]
                                                        / out[f"minutes_per_100k/multiasync{suffix}"], 3)
@@ -206,18 +236,20 @@ def main() -> None:
                         help="part train: rounds over the settings (alternating), medians reported")
     parser.add_argument("--learner-threads", type=int, default=1,
                         help="torch threads of this (the learner's) process; collector workers keep one")
+    parser.add_argument("--hiddens", nargs="+", type=_parse_hidden, default=[(256, 256, 256)],
+                        help="parts update and train: actor/critic hidden widths to time, e.g. 256,256,256 256,256")
     args = parser.parse_args()
     tbc.limit_threads(args.learner_threads)
     metrics: dict[str, float] = {"learner_threads": args.learner_threads}
     if "update" in args.parts:
-        metrics.update(_update_part(args.rounds, args.updates))
+        metrics.update(_update_part(args.rounds, args.updates, tuple(args.hiddens)))
         print(metrics)
     if "floor" in args.parts:
         metrics.update(_floor_part(args.rounds, args.updates))
         print(metrics)
     if "train" in args.parts:
         metrics.update(_train_part(args.frames, args.fused_adam, tuple(args.collectors), tuple(args.policy_delays),
-                                   args.train_rounds))
+                                   args.train_rounds, tuple(args.hiddens)))
     path = write_result(args.name, seeds=[0], metrics=metrics)
     for k, v in metrics.items():
         print(f"{k}: {v}")
