@@ -51,8 +51,7 @@ def _teacher_episode(env, teacher, seed: int) -> tuple[list[tuple[str, np.ndarra
         first = False
         obs, _, term, trunc, info = env.step(action)
         done = term or trunc
-        rows.append((teacher.phase(0), u.robot.to_table(u.robot.grip_pos(u.data)).copy(),
-                     float(u.data.qpos[u.task._hinge_qpos])))
+        rows.append((teacher.phase(0), u.robot.to_table(u.robot.grip_pos(u.data)).copy(), u.task.platform_angle(u.data)))
     return rows, bool(info["is_success"])
 
 

@@ -43,6 +43,9 @@ from _common import write_result  # noqa: E402
 
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
 import tbc  # noqa: E402
+from tbc.training.config import DDPGConfig  # noqa: E402
+
+_DEFAULT_HIDDEN = DDPGConfig("tbc/FetchPush-v0").hidden
 
 
 def _filled(cfg):
@@ -64,9 +67,12 @@ def _filled(cfg):
 
 def _hidden_suffix(hidden: tuple[int, ...]) -> str:
     """The metric-name suffix of a network size: none for the default, ``/hidden256x256`` otherwise."""
-    from tbc.training.config import DDPGConfig
+    return "" if hidden == _DEFAULT_HIDDEN else "/hidden" + "x".join(map(str, hidden))
 
-    return "" if hidden == DDPGConfig("tbc/FetchPush-v0").hidden else "/hidden" + "x".join(map(str, hidden))
+
+def _suffix(hidden: tuple[int, ...], delay: int) -> str:
+    """The metric-name suffix of a (network size, policy delay) setting of part ``train``."""
+    return ("" if delay == 1 else f"/policy_delay{delay}") + _hidden_suffix(hidden)
 
 
 def _parse_hidden(text: str) -> tuple[int, ...]:
@@ -79,7 +85,7 @@ def _parse_hidden(text: str) -> tuple[int, ...]:
     return sizes
 
 
-def _update_part(rounds: int, updates: int, hiddens: tuple[tuple[int, ...], ...] = ((256, 256, 256),)
+def _update_part(rounds: int, updates: int, hiddens: tuple[tuple[int, ...], ...] = (_DEFAULT_HIDDEN,)
                  ) -> dict[str, float]:
     out: dict[str, float] = {}
     for hidden in hiddens:
@@ -190,7 +196,7 @@ def _floor_part(rounds: int, updates: int) -> dict[str, float]:
 
 def _train_part(frames: int, fused_adam: bool = False, collectors: tuple[str, ...] = ("single", "multiasync"),
                 policy_delays: tuple[int, ...] = (1,), rounds: int = 1,
-                hiddens: tuple[tuple[int, ...], ...] = ((256, 256, 256),)) -> dict[str, float]:
+                hiddens: tuple[tuple[int, ...], ...] = (_DEFAULT_HIDDEN,)) -> dict[str, float]:
     """Each (hidden, delay, collector) run ``rounds`` times, rounds alternating over the settings; medians."""
     from tbc.training import DDPGConfig, train_ddpg
 
@@ -198,7 +204,7 @@ def _train_part(frames: int, fused_adam: bool = False, collectors: tuple[str, ..
     settings = [(hidden, delay) for hidden in hiddens for delay in policy_delays]
     for _ in range(rounds):
         for hidden, delay in settings:
-            suffix = ("" if delay == 1 else f"/policy_delay{delay}") + _hidden_suffix(hidden)
+            suffix = _suffix(hidden, delay)
             for collector in collectors:
                 cfg = DDPGConfig("tbc/FetchPush-v0", seed=0, total_frames=frames, eval_every=frames, eval_episodes=10,
                                  collector=collector, fused_adam=fused_adam, policy_delay=delay, hidden=hidden)
@@ -213,7 +219,7 @@ def _train_part(frames: int, fused_adam: bool = False, collectors: tuple[str, ..
                 samples.setdefault(f"wall_s/{collector}{suffix}", []).append(wall)
     out = {k: round(statistics.median(v), 3 if k.startswith("share") else 2) for k, v in samples.items()}
     for hidden, delay in settings:
-        suffix = ("" if delay == 1 else f"/policy_delay{delay}") + _hidden_suffix(hidden)
+        suffix = _suffix(hidden, delay)
         if {"single", "multiasync"} <= set(collectors):
             out[f"speedup_multiasync{suffix}"] = round(out[f"minutes_per_100k/single{suffix}"]
                                                        / out[f"minutes_per_100k/multiasync{suffix}"], 3)
@@ -236,7 +242,7 @@ def main() -> None:
                         help="part train: rounds over the settings (alternating), medians reported")
     parser.add_argument("--learner-threads", type=int, default=1,
                         help="torch threads of this (the learner's) process; collector workers keep one")
-    parser.add_argument("--hiddens", nargs="+", type=_parse_hidden, default=[(256, 256, 256)],
+    parser.add_argument("--hiddens", nargs="+", type=_parse_hidden, default=[_DEFAULT_HIDDEN],
                         help="parts update and train: actor/critic hidden widths to time, e.g. 256,256,256 256,256")
     args = parser.parse_args()
     tbc.limit_threads(args.learner_threads)
