@@ -1,7 +1,10 @@
 """Train DDPG + HER from scratch on a tbc env (the baseline TBC has to beat).
 
 Usage: python examples/train_from_scratch.py --env tbc/FetchPush-v0 --frames 200000 --out runs/scratch_push
-       [--seed 0] [--set batch_size=512 updates_per_cycle=80]
+       [--seed 0] [--recipe fetch_push] [--set batch_size=512 updates_per_cycle=80]
+
+``--recipe`` starts from a measured preset of :mod:`tbc.training.recipes` (e.g. ``fetch_push``: goal-motion
+replay and 2 x 256 networks); ``--set`` overrides it. Without it the run uses the 2018 HER-baselines defaults.
 
 Writes TorchRL CSV logs, ``curve.json``/``curve.png`` and ``checkpoint.pt`` to ``--out``; re-running the
 same command resumes from the checkpoint.
@@ -14,11 +17,13 @@ from pathlib import Path
 
 import tbc
 from tbc.cli import parse_overrides, success_level
+from tbc.training.recipes import RECIPES
 
 
 def main(argv: list[str] | None = None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--env", default="tbc/FetchPush-v0")
+    parser.add_argument("--env", default=None,
+                        help="env id (default: the recipe's env, or tbc/FetchPush-v0 without --recipe)")
     parser.add_argument("--frames", type=int, default=200_000)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=Path("runs/scratch"))
@@ -27,6 +32,8 @@ def main(argv: list[str] | None = None):
     parser.add_argument("--checkpoint-every", type=int, default=20_000)
     parser.add_argument("--stop-at", type=success_level, default=None, metavar="SUCCESS",
                         help="stop after the first evaluation at or above SUCCESS (the run stays resumable)")
+    parser.add_argument("--recipe", default=None, choices=sorted(RECIPES),
+                        help="start from a measured preset (tbc.training.recipes); --set overrides it")
     parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
                         help="other DDPGConfig fields, values as JSON (e.g. batch_size=512)")
     args = parser.parse_args(argv)
@@ -40,7 +47,9 @@ def main(argv: list[str] | None = None):
     if args.seed < 0:
         parser.error(f"--seed must be >= 0, got {args.seed}")
     try:
-        cfg = DDPGConfig.from_dict({"env_id": args.env, "seed": args.seed, "total_frames": args.frames,
+        preset = RECIPES[args.recipe].settings if args.recipe else {}
+        env_id = args.env or (RECIPES[args.recipe].env_id if args.recipe else "tbc/FetchPush-v0")
+        cfg = DDPGConfig.from_dict({**preset, "env_id": env_id, "seed": args.seed, "total_frames": args.frames,
                                     "eval_every": args.eval_every, "eval_episodes": args.eval_episodes,
                                     "checkpoint_every": args.checkpoint_every, **overrides})
     except (TypeError, ValueError) as err:

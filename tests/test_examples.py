@@ -43,8 +43,12 @@ def test_collect_twins_help(capsys):
 def test_train_from_scratch_smoke(tmp_path):
     res = _load("train_from_scratch").main(
         ["--frames", "200", "--out", str(tmp_path / "s"), "--eval-every", "100", "--eval-episodes", "2",
+         "--recipe", "fetch_push",
          "--set", "batch_size=16", "updates_per_cycle=2", "hidden=[16]", "episodes_per_cycle=1"])
     assert res.frames == 200 and len(res.curve) == 3
+    saved = json.loads((tmp_path / "s" / "config.json").read_text())
+    # the recipe's settings are applied, and --set wins over them
+    assert saved["replay_priority"] == "goal_motion" and saved["fused_adam"] is True and saved["hidden"] == [16]
     assert (tmp_path / "s" / "curve.png").exists()
     # the saved policy, reloaded, is the one training evaluated: same seeds give the curve's last point
     ev = _load("evaluate_policy").main(["--run", str(tmp_path / "s"), "--episodes", "2", "--seed", "1000000",

@@ -1,0 +1,87 @@
+"""Named DDPG + HER recipes: the settings that measured best on each task, as :class:`DDPGConfig` presets.
+
+A recipe is a small dict of :class:`~tbc.training.DDPGConfig` fields on top of the defaults (the 2018 HER
+baselines). Each entry states the figure it was chosen by and where it is recorded (``BENCHMARKS.md``,
+``benchmarks/results/*.json``); a recipe is only added with such a figure, and the defaults are left as
+they are, because the earlier results were measured with them.
+
+Example:
+    >>> from tbc.training.recipes import RECIPES, recipe
+    >>> sorted(RECIPES)
+    ['fetch_push', 'her_baselines', 'yumi_push']
+    >>> cfg = recipe("fetch_push", seed=3, total_frames=200_000)
+    >>> cfg.hidden, cfg.replay_priority, cfg.seed
+    ((256, 256), 'goal_motion', 3)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from tbc.training.config import DDPGConfig
+
+__all__ = ["RECIPES", "Recipe", "recipe"]
+
+
+@dataclass(frozen=True)
+class Recipe:
+    """A named set of :class:`DDPGConfig` overrides with the env it was measured on.
+
+    Args:
+        env_id: Env the recipe was measured on (its default ``env_id``; another env may be given).
+        settings: ``DDPGConfig`` fields that differ from the defaults.
+        evidence: One line: the measured figure and the ``BENCHMARKS.md`` section that holds it.
+
+    Example:
+        >>> from tbc.training.recipes import Recipe
+        >>> r = Recipe("tbc/FetchPush-v0", {"polyak": 0.8}, "an example, not measured")
+        >>> r.config(seed=1).polyak
+        0.8
+    """
+
+    env_id: str
+    settings: dict[str, Any] = field(default_factory=dict)
+    evidence: str = ""
+
+    def config(self, **overrides: Any) -> DDPGConfig:
+        """The :class:`DDPGConfig` of this recipe, with ``overrides`` applied last (validated)."""
+        return DDPGConfig.from_dict({"env_id": self.env_id, **self.settings, **overrides})
+
+
+RECIPES: dict[str, Recipe] = {
+    "her_baselines": Recipe(
+        "tbc/FetchPush-v0", {},
+        "the defaults (2018 HER baselines, one worker); FetchPush median 0.13 at 200 k, seeds 0-2 "
+        "(BENCHMARKS.md, 'DDPG + HER from scratch')"),
+    "fetch_push": Recipe(
+        "tbc/FetchPush-v0",
+        {"replay_priority": "goal_motion", "hidden": (256, 256), "fused_adam": True},
+        "FetchPush median 0.96 at 200 k, median steps to 0.9 160 k, seeds 0-2 (BENCHMARKS.md, "
+        "'FetchPush with goal-motion replay and smaller networks')"),
+    "yumi_push": Recipe(
+        "tbc/YumiConstrainedPush-v0", {"polyak": 0.8, "fused_adam": True},
+        "YumiConstrainedPush median steps to 0.9 120 k, seeds 0-2 (BENCHMARKS.md, 'Faster target "
+        "networks'); goal-motion replay was slower there (150 k)"),
+}
+
+
+def recipe(name: str, **overrides: Any) -> DDPGConfig:
+    """The :class:`DDPGConfig` of the recipe ``name``, with ``overrides`` (any ``DDPGConfig`` field) applied.
+
+    Raises:
+        ValueError: ``name`` is not in :data:`RECIPES` (the message lists them), or an override is not a
+            ``DDPGConfig`` field.
+
+    Example:
+        >>> from tbc.training.recipes import recipe
+        >>> recipe("yumi_push").polyak
+        0.8
+        >>> recipe("fetch_pull")
+        Traceback (most recent call last):
+        ...
+        ValueError: unknown recipe 'fetch_pull'; known: ['fetch_push', 'her_baselines', 'yumi_push']
+    """
+    if name not in RECIPES:
+        raise ValueError(f"unknown recipe {name!r}; known: {sorted(RECIPES)}")
+    return RECIPES[name].config(**overrides)
