@@ -57,7 +57,8 @@ RECIPES: dict[str, Recipe] = {
     "fetch_push": Recipe(
         "tbc/FetchPush-v0",
         {"replay_priority": "goal_motion", "hidden": (256, 256), "fused_adam": True},
-        "FetchPush median 0.96 at 200 k, median steps to 0.9 160 k, seeds 0-2 (BENCHMARKS.md, "
+        "FetchPush median success at 200 k 0.96 (seeds 0-2) and 0.91 (seeds 3-5), 4 of 6 seeds at 0.9 "
+        "within 200 k (BENCHMARKS.md, "
         "'FetchPush with goal-motion replay and smaller networks')"),
     "yumi_push": Recipe(
         "tbc/YumiConstrainedPush-v0", {"polyak": 0.8, "fused_adam": True},
