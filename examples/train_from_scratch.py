@@ -17,7 +17,7 @@ from pathlib import Path
 
 import tbc
 from tbc.cli import parse_overrides, success_level
-from tbc.training.recipes import RECIPES
+from tbc.training.recipes import RECIPES, Recipe
 
 
 def main(argv: list[str] | None = None):
@@ -38,7 +38,7 @@ def main(argv: list[str] | None = None):
                         help="other DDPGConfig fields, values as JSON (e.g. batch_size=512)")
     args = parser.parse_args(argv)
     tbc.limit_threads(1)
-    from tbc.training import DDPGConfig, train_ddpg
+    from tbc.training import train_ddpg
 
     try:
         overrides = parse_overrides(args.set)
@@ -47,11 +47,12 @@ def main(argv: list[str] | None = None):
     if args.seed < 0:
         parser.error(f"--seed must be >= 0, got {args.seed}")
     try:
-        preset = RECIPES[args.recipe].settings if args.recipe else {}
-        env_id = args.env or (RECIPES[args.recipe].env_id if args.recipe else "tbc/FetchPush-v0")
-        cfg = DDPGConfig.from_dict({**preset, "env_id": env_id, "seed": args.seed, "total_frames": args.frames,
-                                    "eval_every": args.eval_every, "eval_episodes": args.eval_episodes,
-                                    "checkpoint_every": args.checkpoint_every, **overrides})
+        base = RECIPES[args.recipe] if args.recipe else Recipe("tbc/FetchPush-v0")
+        run = {"seed": args.seed, "total_frames": args.frames, "eval_every": args.eval_every,
+               "eval_episodes": args.eval_episodes, "checkpoint_every": args.checkpoint_every}
+        if args.env:
+            run["env_id"] = args.env
+        cfg = base.config(**{**run, **overrides})
     except (TypeError, ValueError) as err:
         parser.error(str(err))
     result = train_ddpg(cfg, args.out, stop_at_success=args.stop_at)
