@@ -58,6 +58,8 @@ def main() -> None:
                              "teachers enter the same phase (tbc.alignment.phase_path)")
     parser.add_argument("--hidden", type=int, nargs="+", default=[60, 60], help="autoencoder hidden widths")
     parser.add_argument("--latent", type=int, default=15, help="shared latent size")
+    parser.add_argument("--lambda-cross", type=float, default=0.0,
+                        help="weight of the cross-reconstruction loss (SharedSpaceConfig.lambda_cross; 0: the thesis)")
     parser.add_argument("--name", default="zero_shot", help="results/<name>.json")
     args = parser.parse_args()
     tbc.limit_threads(1)
@@ -85,11 +87,12 @@ def main() -> None:
                            twins_dir)
     cfg = SharedSpaceConfig(cycles=args.cycles, epochs_per_cycle=args.epochs, lr=args.lr, seed=args.seed,
                             hidden=tuple(args.hidden), latent_dim=args.latent,
-                            initial_alignment=args.initial_alignment)
+                            initial_alignment=args.initial_alignment, lambda_cross=args.lambda_cross)
     root.mkdir(parents=True, exist_ok=True)
     arch = "" if (args.hidden, args.latent) == ([60, 60], 15) else \
         f"_h{'-'.join(map(str, args.hidden))}_z{args.latent}"
     arch += "" if args.initial_alignment == "linear" else f"_{args.initial_alignment}"
+    arch += f"_x{args.lambda_cross:g}" if args.lambda_cross else ""
     model_path = root / f"ae_c{args.cycles}_e{args.epochs}_lr{args.lr:g}_s{args.seed}{arch}.pt"
     if model_path.exists():  # same twins and settings: reuse the trained model and its history
         from tbc.models import PairedAutoencoder

@@ -137,6 +137,10 @@ def test_loss_terms_match_definition_and_raw_maps_use_standardisation():
     torch.testing.assert_close(terms.recon_b, rec_b)
     torch.testing.assert_close(terms.sim, sim)
     torch.testing.assert_close(terms.total, rec_a / 8 + rec_b / 10 + 2.0 * sim)
+    cross = (((m.decoder_b(z_a) - s_b) ** 2).sum(1).mean() / 10 + ((m.decoder_a(z_b) - s_a) ** 2).sum(1).mean() / 8) / 2
+    torch.testing.assert_close(terms.cross, cross)  # logged even when it is not trained
+    with_cross = m.loss(x_a, x_b, lambda_sim=2.0, lambda_cross=3.0)
+    torch.testing.assert_close(with_cross.total, rec_a / 8 + rec_b / 10 + 2.0 * sim + 3.0 * cross)
     torch.testing.assert_close(m.encode_a(x_a), z_a)
     torch.testing.assert_close(m.cross_a_to_b(x_a), m.decoder_b(z_a) * m.scaler_b.std + m.scaler_b.mean)
     torch.testing.assert_close(m.cross_b_to_a(x_b), m.decode_a(m.encode_b(x_b)))
@@ -444,3 +448,32 @@ def test_cross_decode_accepts_an_ensemble():
     feats = torch.cat([td["observation"], td["desired_goal"]], -1)
     torch.testing.assert_close(out["student_target"], ens.cross_a_to_b(feats))
     torch.testing.assert_close(out["target_grasp_centre"], ens.cross_a_to_b(feats)[:, :3])
+
+
+def test_cross_term_takes_part_in_the_gradient_only_when_weighted():
+    m = _fitted_model()
+    g = torch.Generator().manual_seed(2)
+    x_a, x_b = torch.randn(16, 8, generator=g), torch.randn(16, 10, generator=g)
+    off = m.loss(x_a, x_b)
+    assert not off.cross.requires_grad  # computed for logging only
+    grads = {}
+    for lam in (0.0, 1.0):
+        m.zero_grad()
+        m.loss(x_a, x_b, lambda_cross=lam).total.backward()
+        grads[lam] = torch.cat([p.grad.flatten() for p in m.decoder_b.parameters()])
+    assert not torch.allclose(grads[0.0], grads[1.0])
+    m.zero_grad()
+    terms = m.loss(x_a, x_b)
+    (terms.recon_a / 8 + terms.recon_b / 10 + 2.0 * terms.sim).backward()  # the thesis' loss, by hand
+    torch.testing.assert_close(torch.cat([p.grad.flatten() for p in m.decoder_b.parameters()]), grads[0.0])
+
+
+def test_cross_loss_lowers_the_validation_translation_error():
+    eps_a, eps_b, *_ = _twin_data(60, seed=1)
+    base = {"cycles": 1, "epochs_per_cycle": 10, "lr": 3e-3, "seed": 0}
+    plain = train_shared_space(eps_a, eps_b, SharedSpaceConfig(**base), progress=False).history[0]
+    crossed = train_shared_space(eps_a, eps_b, SharedSpaceConfig(**base, lambda_cross=1.0), progress=False).history[0]
+    print(f"val cross (linear pairs): thesis loss {plain['val_cross_linear']:.4f}, "
+          f"with cross term {crossed['val_cross_linear']:.4f}")
+    assert crossed["val_cross_linear"] < plain["val_cross_linear"]
+    assert crossed["train_cross"] < plain["train_cross"]  # logged in both, trained in one

@@ -63,6 +63,7 @@ SHARED_CASES = [
     ({"batch_size": -1}, ValueError, r"SharedSpaceConfig\.batch_size"),
     ({"lr": float("nan")}, ValueError, r"SharedSpaceConfig\.lr must be a positive finite number"),
     ({"lambda_sim": -1.0}, ValueError, r"SharedSpaceConfig\.lambda_sim"),
+    ({"lambda_cross": float("inf")}, ValueError, r"SharedSpaceConfig\.lambda_cross must be a non-negative"),
     ({"val_fraction": 1.0}, ValueError, r"SharedSpaceConfig\.val_fraction"),
     ({"hidden": [60, 0]}, ValueError, r"SharedSpaceConfig\.hidden must be a sequence of positive ints"),
     ({"hidden": "60"}, ValueError, r"SharedSpaceConfig\.hidden"),

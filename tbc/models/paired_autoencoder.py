@@ -14,10 +14,15 @@ Loss (on standardised features ``s``, for a batch of ``B`` aligned pairs)::
     recon_a = (1/B) Σ_batch Σ_features (dec_a(enc_a(s_a)) - s_a)²
     recon_b = (1/B) Σ_batch Σ_features (dec_b(enc_b(s_b)) - s_b)²
     sim     = (1/B) Σ_batch Σ_latent   (enc_a(s_a) - enc_b(s_b))²
-    total   = recon_a / n_a + recon_b / n_b + lambda_sim * sim        (lambda_sim = 2.0)
+    cross   = (1/B) Σ_batch [Σ_features (dec_b(enc_a(s_a)) - s_b)² / n_b + Σ_features (dec_a(enc_b(s_b)) - s_a)² / n_a] / 2
+    total   = recon_a / n_a + recon_b / n_b + lambda_sim * sim + lambda_cross * cross
+                                                         (lambda_sim = 2.0, lambda_cross = 0.0)
 
 i.e. the reconstruction terms are per-element mean squared errors and the similarity term is the mean
-(over the batch) squared Euclidean distance between the two codes.
+(over the batch) squared Euclidean distance between the two codes. ``cross`` is the per-element error of
+the translation itself (each decoder fed the *other* robot's code of the aligned pair). The thesis trains
+without it (``lambda_cross = 0``, the default); it is always computed, for logging, but only takes part in
+the gradient when ``lambda_cross > 0``.
 
 Example:
     >>> import torch
@@ -144,6 +149,7 @@ class PairedLoss(NamedTuple):
     recon_a: torch.Tensor
     recon_b: torch.Tensor
     sim: torch.Tensor
+    cross: torch.Tensor
 
     def as_floats(self) -> dict[str, float]:
         """The terms as plain floats (for logging).
@@ -151,8 +157,8 @@ class PairedLoss(NamedTuple):
         Example:
             >>> import torch
             >>> from tbc.models import PairedLoss
-            >>> PairedLoss(*(torch.tensor(float(i)) for i in range(4))).as_floats()
-            {'total': 0.0, 'recon_a': 1.0, 'recon_b': 2.0, 'sim': 3.0}
+            >>> PairedLoss(*(torch.tensor(float(i)) for i in range(5))).as_floats()
+            {'total': 0.0, 'recon_a': 1.0, 'recon_b': 2.0, 'sim': 3.0, 'cross': 4.0}
         """
         return {k: float(v.detach()) for k, v in self._asdict().items()}
 
@@ -339,7 +345,7 @@ class PairedAutoencoder(nn.Module):
 
     # ------------------------------------------------------------------ loss
     def loss_standardized(
-        self, s_a: torch.Tensor, s_b: torch.Tensor, *, lambda_sim: float = 2.0
+        self, s_a: torch.Tensor, s_b: torch.Tensor, *, lambda_sim: float = 2.0, lambda_cross: float = 0.0
     ) -> PairedLoss:
         """Loss of aligned pairs of *standardised* features ``s_a [B, n_a]``, ``s_b [B, n_b]``.
 
@@ -351,10 +357,16 @@ class PairedAutoencoder(nn.Module):
         recon_b = (self.decoder_b(z_b) - s_b).pow(2).sum(-1).mean()
         sim = (z_a - z_b).pow(2).sum(-1).mean()
         total = recon_a / self.n_a + recon_b / self.n_b + lambda_sim * sim
-        return PairedLoss(total, recon_a, recon_b, sim)
+        with torch.set_grad_enabled(torch.is_grad_enabled() and lambda_cross > 0):
+            cross = ((self.decoder_b(z_a) - s_b).pow(2).sum(-1).mean() / self.n_b
+                     + (self.decoder_a(z_b) - s_a).pow(2).sum(-1).mean() / self.n_a) / 2
+        if lambda_cross > 0:
+            total = total + lambda_cross * cross
+        return PairedLoss(total, recon_a, recon_b, sim, cross)
 
     def loss(
-        self, x_a: torch.Tensor | np.ndarray, x_b: torch.Tensor | np.ndarray, *, lambda_sim: float = 2.0
+        self, x_a: torch.Tensor | np.ndarray, x_b: torch.Tensor | np.ndarray, *, lambda_sim: float = 2.0,
+        lambda_cross: float = 0.0,
     ) -> PairedLoss:
         """Loss of aligned pairs of raw features (standardised inside).
 
@@ -364,7 +376,7 @@ class PairedAutoencoder(nn.Module):
             >>> m = PairedAutoencoder(3, 2, hidden=(4,), latent_dim=2)
             >>> terms = m.loss(torch.randn(8, 3), torch.randn(8, 2))
             >>> sorted(terms.as_floats())
-            ['recon_a', 'recon_b', 'sim', 'total']
+            ['cross', 'recon_a', 'recon_b', 'sim', 'total']
         """
         s_a = self.scaler_a(_as_float_tensor(x_a, self.scaler_a.mean, self.n_a, "x_a"))
         s_b = self.scaler_b(_as_float_tensor(x_b, self.scaler_b.mean, self.n_b, "x_b"))
@@ -372,7 +384,7 @@ class PairedAutoencoder(nn.Module):
             raise ValueError(
                 f"x_a and x_b must hold the same number of pairs, got {tuple(s_a.shape)} and {tuple(s_b.shape)}"
             )
-        return self.loss_standardized(s_a, s_b, lambda_sim=lambda_sim)
+        return self.loss_standardized(s_a, s_b, lambda_sim=lambda_sim, lambda_cross=lambda_cross)
 
     # ------------------------------------------------------------------ persistence
     def save(self, path: str | os.PathLike) -> Path:

@@ -24,10 +24,10 @@ mean squared errors, ``sim`` is the mean squared latent distance summed over lat
 * ``val_cross`` = ``val_cross_dtw``; the default score is ``-val_cross``. A caller can pass
   ``select_fn(model) -> float`` (higher is better; the real pipeline passes zero-shot success).
 
-Training metrics ``train_loss`` / ``train_recon_a`` / ``train_recon_b`` / ``train_sim`` are the last
+Training metrics ``train_loss`` / ``train_recon_a`` / ``train_recon_b`` / ``train_sim`` / ``train_cross`` are the last
 epoch's pair-weighted means of the loss terms exactly as :meth:`PairedAutoencoder.loss_standardized`
 defines them (reconstruction *summed* over features, so ``train_recon_a / n_a`` is comparable with
-``val_recon_a``); ``train_loss_curve`` holds ``train_loss`` per epoch. Timings (``train_seconds``,
+``val_recon_a``, and ``train_cross`` with ``val_cross_linear``); ``train_loss_curve`` holds ``train_loss`` per epoch. Timings (``train_seconds``,
 ``train_pairs_per_second``, ``realign_seconds``, ``cycle_seconds``) are the only non-deterministic
 entries of the history.
 
@@ -62,7 +62,7 @@ from tqdm.auto import tqdm
 
 from tbc._version import __version__
 from tbc.alignment import aligned_pairs, dtw_batch, linear_path
-from tbc.models.paired_autoencoder import ACTIVATIONS, PairedAutoencoder
+from tbc.models.paired_autoencoder import ACTIVATIONS, PairedAutoencoder, PairedLoss
 from tbc.models.safe_io import atomic_save, digest
 
 __all__ = ["SharedSpaceConfig", "SharedSpaceResult", "make_features", "train_shared_space"]
@@ -81,6 +81,8 @@ class SharedSpaceConfig:
         batch_size: Pairs per Adam step.
         lr: Adam learning rate.
         lambda_sim: Weight of the latent similarity loss.
+        lambda_cross: Weight of the cross-reconstruction loss (each decoder fed the other robot's code of the
+            aligned pair; see :mod:`tbc.models.paired_autoencoder`). 0, the thesis' loss, by default.
         val_fraction: Fraction of episodes held out for validation (at least one episode).
         reinit_each_cycle: Re-initialise parameters (and Adam) at the start of every cycle; if false
             training continues from the previous cycle's weights.
@@ -110,6 +112,7 @@ class SharedSpaceConfig:
     batch_size: int = 128
     lr: float = 1e-4
     lambda_sim: float = 2.0
+    lambda_cross: float = 0.0
     val_fraction: float = 0.2
     reinit_each_cycle: bool = True
     realign: bool = True
@@ -134,9 +137,10 @@ class SharedSpaceConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise bad(name, "a positive finite number")
-        v = self.lambda_sim
-        if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-            raise bad("lambda_sim", "a non-negative finite number")
+        for name in ("lambda_sim", "lambda_cross"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise bad(name, "a non-negative finite number")
         v = self.val_fraction
         if isinstance(v, bool) or not (isinstance(v, (int, float)) and 0 < v < 1):
             raise bad("val_fraction", "in (0, 1)")
@@ -506,11 +510,12 @@ def train_shared_space(
             t_train = time.perf_counter()
             for _epoch in range(cfg.epochs_per_cycle):
                 order = torch.randperm(n_pairs, generator=gen)
-                sums = torch.zeros(4, dtype=torch.float64)
+                sums = torch.zeros(len(PairedLoss._fields), dtype=torch.float64)
                 for start in range(0, n_pairs, cfg.batch_size):
                     sel = order[start : start + cfg.batch_size]
                     terms = model.loss_standardized(
-                        train.s_a[ia[sel]], train.s_b[ib[sel]], lambda_sim=cfg.lambda_sim
+                        train.s_a[ia[sel]], train.s_b[ib[sel]], lambda_sim=cfg.lambda_sim,
+                        lambda_cross=cfg.lambda_cross,
                     )
                     optimizer.zero_grad(set_to_none=True)
                     terms.total.backward()
@@ -538,6 +543,7 @@ def train_shared_space(
                 "train_recon_a": epoch_means[1],
                 "train_recon_b": epoch_means[2],
                 "train_sim": epoch_means[3],
+                "train_cross": epoch_means[4],
                 "train_loss_curve": curve,
                 "train_seconds": train_seconds,
                 "train_pairs_per_second": n_pairs * cfg.epochs_per_cycle / max(train_seconds, 1e-9),
