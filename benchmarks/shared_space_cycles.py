@@ -50,6 +50,8 @@ def main() -> None:
     parser.add_argument("--anchor", action="store_true", help="object-anchored translation")
     parser.add_argument("--hold", action="store_true", help="keep the targets while the teacher holds")
     parser.add_argument("--squeeze-below", type=float, default=None, help="YuMi tracker: command a firm grasp whenever the decoded gap is below this (m); off by default")
+    parser.add_argument("--lambda-cross", type=float, default=0.0,
+                        help="weight of the cross-reconstruction loss (SharedSpaceConfig.lambda_cross; 0: the thesis)")
     parser.add_argument("--test-all", action="store_true",
                         help="test every cycle's model on the held-out seeds, not only the selected one")
     parser.add_argument("--name", default="shared_space_cycles", help="results/<name>.json and .png")
@@ -66,7 +68,8 @@ def main() -> None:
 
     ds = TwinDataset.load(args.twins)
     kind = "restarts" if args.no_realign else "cycles"
-    out = args.out or args.twins.parent.parent / "zero_shot" / f"{args.twins.name}_{kind}{args.cycles}_e{args.epochs}.pt"
+    cross = f"_x{args.lambda_cross:g}" if args.lambda_cross else ""
+    out = args.out or args.twins.parent.parent / "zero_shot" / f"{args.twins.name}_{kind}{args.cycles}_e{args.epochs}{cross}.pt"
     out.parent.mkdir(parents=True, exist_ok=True)
     per_cycle: list[dict[str, float]] = []
     states: list[dict] = []
@@ -88,13 +91,13 @@ def main() -> None:
         return float(np.mean([r["success"] for r in res.values()]))
 
     cfg = SharedSpaceConfig(cycles=args.cycles, epochs_per_cycle=args.epochs, lr=args.lr, seed=args.seed,
-                            realign=not args.no_realign)
+                            realign=not args.no_realign, lambda_cross=args.lambda_cross)
     res = fit_shared_space(ds, cfg, out_path=out, select_fn=score)
     pair = f"{args.teacher.lower()}_to_{args.student.lower()}"
     metrics: dict[str, float] = {"best_cycle": res.best_cycle}
     cycles = res.history
     for c, (h, zs) in enumerate(zip(cycles, per_cycle, strict=True)):
-        for key in ("train_loss", "train_recon_a", "train_recon_b", "train_sim", "val_recon_a", "val_recon_b",
+        for key in ("train_loss", "train_recon_a", "train_recon_b", "train_sim", "train_cross", "val_recon_a", "val_recon_b",
                     "val_cross_linear", "val_cross_dtw", "train_seconds"):
             metrics[f"cycle{c}/{key}"] = float(h[key])
         if "realign_seconds" in h:
