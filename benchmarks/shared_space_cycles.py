@@ -99,7 +99,8 @@ def main() -> None:
     for c, (h, zs) in enumerate(zip(cycles, per_cycle, strict=True)):
         for key in ("train_loss", "train_recon_a", "train_recon_b", "train_sim", "train_cross", "val_recon_a", "val_recon_b",
                     "val_cross_linear", "val_cross_dtw", "train_seconds"):
-            metrics[f"cycle{c}/{key}"] = float(h[key])
+            if key in h:  # train_cross only with --lambda-cross
+                metrics[f"cycle{c}/{key}"] = float(h[key])
         if "realign_seconds" in h:
             metrics[f"cycle{c}/realign_seconds"] = float(h["realign_seconds"])
         for task, s in zs.items():

@@ -138,8 +138,9 @@ def test_loss_terms_match_definition_and_raw_maps_use_standardisation():
     torch.testing.assert_close(terms.sim, sim)
     torch.testing.assert_close(terms.total, rec_a / 8 + rec_b / 10 + 2.0 * sim)
     cross = (((m.decoder_b(z_a) - s_b) ** 2).sum(1).mean() / 10 + ((m.decoder_a(z_b) - s_a) ** 2).sum(1).mean() / 8) / 2
-    torch.testing.assert_close(terms.cross, cross)  # logged even when it is not trained
+    assert terms.cross is None  # not computed without its weight
     with_cross = m.loss(x_a, x_b, lambda_sim=2.0, lambda_cross=3.0)
+    torch.testing.assert_close(with_cross.cross, cross)
     torch.testing.assert_close(with_cross.total, rec_a / 8 + rec_b / 10 + 2.0 * sim + 3.0 * cross)
     torch.testing.assert_close(m.encode_a(x_a), z_a)
     torch.testing.assert_close(m.cross_a_to_b(x_a), m.decoder_b(z_a) * m.scaler_b.std + m.scaler_b.mean)
@@ -454,8 +455,6 @@ def test_cross_term_takes_part_in_the_gradient_only_when_weighted():
     m = _fitted_model()
     g = torch.Generator().manual_seed(2)
     x_a, x_b = torch.randn(16, 8, generator=g), torch.randn(16, 10, generator=g)
-    off = m.loss(x_a, x_b)
-    assert not off.cross.requires_grad  # computed for logging only
     grads = {}
     for lam in (0.0, 1.0):
         m.zero_grad()
@@ -476,4 +475,4 @@ def test_cross_loss_lowers_the_validation_translation_error():
     print(f"val cross (linear pairs): thesis loss {plain['val_cross_linear']:.4f}, "
           f"with cross term {crossed['val_cross_linear']:.4f}")
     assert crossed["val_cross_linear"] < plain["val_cross_linear"]
-    assert crossed["train_cross"] < plain["train_cross"]  # logged in both, trained in one
+    assert "train_cross" in crossed and "train_cross" not in plain  # logged only where it is trained

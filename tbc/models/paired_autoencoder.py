@@ -21,8 +21,8 @@ Loss (on standardised features ``s``, for a batch of ``B`` aligned pairs)::
 i.e. the reconstruction terms are per-element mean squared errors and the similarity term is the mean
 (over the batch) squared Euclidean distance between the two codes. ``cross`` is the per-element error of
 the translation itself (each decoder fed the *other* robot's code of the aligned pair). The thesis trains
-without it (``lambda_cross = 0``, the default); it is always computed, for logging, but only takes part in
-the gradient when ``lambda_cross > 0``.
+without it (``lambda_cross = 0``, the default); it is computed only when ``lambda_cross > 0`` (otherwise
+:class:`PairedLoss` holds ``cross=None``), so the thesis' loss costs no extra decoder passes.
 
 Example:
     >>> import torch
@@ -149,10 +149,10 @@ class PairedLoss(NamedTuple):
     recon_a: torch.Tensor
     recon_b: torch.Tensor
     sim: torch.Tensor
-    cross: torch.Tensor
+    cross: torch.Tensor | None = None
 
     def as_floats(self) -> dict[str, float]:
-        """The terms as plain floats (for logging).
+        """The terms as plain floats (for logging); ``cross`` only when it was computed.
 
         Example:
             >>> import torch
@@ -160,7 +160,7 @@ class PairedLoss(NamedTuple):
             >>> PairedLoss(*(torch.tensor(float(i)) for i in range(5))).as_floats()
             {'total': 0.0, 'recon_a': 1.0, 'recon_b': 2.0, 'sim': 3.0, 'cross': 4.0}
         """
-        return {k: float(v.detach()) for k, v in self._asdict().items()}
+        return {k: float(v.detach()) for k, v in self._asdict().items() if v is not None}
 
 
 def normalize_layout(
@@ -357,12 +357,11 @@ class PairedAutoencoder(nn.Module):
         recon_b = (self.decoder_b(z_b) - s_b).pow(2).sum(-1).mean()
         sim = (z_a - z_b).pow(2).sum(-1).mean()
         total = recon_a / self.n_a + recon_b / self.n_b + lambda_sim * sim
-        with torch.set_grad_enabled(torch.is_grad_enabled() and lambda_cross > 0):
-            cross = ((self.decoder_b(z_a) - s_b).pow(2).sum(-1).mean() / self.n_b
-                     + (self.decoder_a(z_b) - s_a).pow(2).sum(-1).mean() / self.n_a) / 2
-        if lambda_cross > 0:
-            total = total + lambda_cross * cross
-        return PairedLoss(total, recon_a, recon_b, sim, cross)
+        if lambda_cross <= 0:
+            return PairedLoss(total, recon_a, recon_b, sim)
+        cross = ((self.decoder_b(z_a) - s_b).pow(2).sum(-1).mean() / self.n_b
+                 + (self.decoder_a(z_b) - s_a).pow(2).sum(-1).mean() / self.n_a) / 2
+        return PairedLoss(total + lambda_cross * cross, recon_a, recon_b, sim, cross)
 
     def loss(
         self, x_a: torch.Tensor | np.ndarray, x_b: torch.Tensor | np.ndarray, *, lambda_sim: float = 2.0,
@@ -376,6 +375,8 @@ class PairedAutoencoder(nn.Module):
             >>> m = PairedAutoencoder(3, 2, hidden=(4,), latent_dim=2)
             >>> terms = m.loss(torch.randn(8, 3), torch.randn(8, 2))
             >>> sorted(terms.as_floats())
+            ['recon_a', 'recon_b', 'sim', 'total']
+            >>> sorted(m.loss(torch.randn(8, 3), torch.randn(8, 2), lambda_cross=1.0).as_floats())
             ['cross', 'recon_a', 'recon_b', 'sim', 'total']
         """
         s_a = self.scaler_a(_as_float_tensor(x_a, self.scaler_a.mean, self.n_a, "x_a"))

@@ -24,7 +24,8 @@ mean squared errors, ``sim`` is the mean squared latent distance summed over lat
 * ``val_cross`` = ``val_cross_dtw``; the default score is ``-val_cross``. A caller can pass
   ``select_fn(model) -> float`` (higher is better; the real pipeline passes zero-shot success).
 
-Training metrics ``train_loss`` / ``train_recon_a`` / ``train_recon_b`` / ``train_sim`` / ``train_cross`` are the last
+Training metrics ``train_loss`` / ``train_recon_a`` / ``train_recon_b`` / ``train_sim`` (and ``train_cross`` when
+``lambda_cross > 0``) are the last
 epoch's pair-weighted means of the loss terms exactly as :meth:`PairedAutoencoder.loss_standardized`
 defines them (reconstruction *summed* over features, so ``train_recon_a / n_a`` is comparable with
 ``val_recon_a``, and ``train_cross`` with ``val_cross_linear``); ``train_loss_curve`` holds ``train_loss`` per epoch. Timings (``train_seconds``,
@@ -510,7 +511,8 @@ def train_shared_space(
             t_train = time.perf_counter()
             for _epoch in range(cfg.epochs_per_cycle):
                 order = torch.randperm(n_pairs, generator=gen)
-                sums = torch.zeros(len(PairedLoss._fields), dtype=torch.float64)
+                n_terms = len(PairedLoss._fields) - (cfg.lambda_cross <= 0)  # no cross term without its weight
+                sums = torch.zeros(n_terms, dtype=torch.float64)
                 for start in range(0, n_pairs, cfg.batch_size):
                     sel = order[start : start + cfg.batch_size]
                     terms = model.loss_standardized(
@@ -520,7 +522,7 @@ def train_shared_space(
                     optimizer.zero_grad(set_to_none=True)
                     terms.total.backward()
                     optimizer.step()
-                    sums += torch.stack([t.detach() for t in terms]).double() * len(sel)
+                    sums += torch.stack([t.detach() for t in terms if t is not None]).double() * len(sel)
                 epoch_means = (sums / n_pairs).tolist()
                 curve.append(epoch_means[0])
                 bar.update(1)
@@ -543,7 +545,7 @@ def train_shared_space(
                 "train_recon_a": epoch_means[1],
                 "train_recon_b": epoch_means[2],
                 "train_sim": epoch_means[3],
-                "train_cross": epoch_means[4],
+                **({"train_cross": epoch_means[4]} if cfg.lambda_cross > 0 else {}),
                 "train_loss_curve": curve,
                 "train_seconds": train_seconds,
                 "train_pairs_per_second": n_pairs * cfg.epochs_per_cycle / max(train_seconds, 1e-9),
