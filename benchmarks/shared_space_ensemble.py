@@ -101,7 +101,8 @@ def main() -> None:
                  extra={"twins": str(args.twins), "members": [str(p) for p in paths], "subsets": subsets,
                         "anchor": args.anchor, "hold": args.hold, "val_episodes": args.val_episodes,
                         "episodes": args.episodes,
-                        "shared_space": json.loads(json.dumps(cfg.__dict__, default=str))})
+                        # with --models the members were trained elsewhere: their files hold their settings
+                        "shared_space": None if args.models else json.loads(json.dumps(cfg.__dict__, default=str))})
 
 
 if __name__ == "__main__":

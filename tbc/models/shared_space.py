@@ -24,11 +24,11 @@ mean squared errors, ``sim`` is the mean squared latent distance summed over lat
 * ``val_cross`` = ``val_cross_dtw``; the default score is ``-val_cross``. A caller can pass
   ``select_fn(model) -> float`` (higher is better; the real pipeline passes zero-shot success).
 
-Training metrics ``train_loss`` / ``train_recon_a`` / ``train_recon_b`` / ``train_sim`` (and ``train_cross`` when
-``lambda_cross > 0``) are the last
-epoch's pair-weighted means of the loss terms exactly as :meth:`PairedAutoencoder.loss_standardized`
-defines them (reconstruction *summed* over features, so ``train_recon_a / n_a`` is comparable with
-``val_recon_a``, and ``train_cross`` with ``val_cross_linear``); ``train_loss_curve`` holds ``train_loss`` per epoch. Timings (``train_seconds``,
+Training metrics ``train_loss`` / ``train_recon_a`` / ``train_recon_b`` / ``train_sim`` (and ``train_cross``
+when ``lambda_cross > 0``) are the last epoch's pair-weighted means of the loss terms exactly as
+:meth:`PairedAutoencoder.loss_standardized` defines them (reconstruction *summed* over features, so
+``train_recon_a / n_a`` is comparable with ``val_recon_a``, and ``train_cross`` with ``val_cross_linear``);
+``train_loss_curve`` holds ``train_loss`` per epoch. Timings (``train_seconds``,
 ``train_pairs_per_second``, ``realign_seconds``, ``cycle_seconds``) are the only non-deterministic
 entries of the history.
 
@@ -509,9 +509,9 @@ def train_shared_space(
             model.train()
             curve: list[float] = []
             t_train = time.perf_counter()
+            n_terms = len(PairedLoss._fields) - (cfg.lambda_cross <= 0)  # no cross term without its weight
             for _epoch in range(cfg.epochs_per_cycle):
                 order = torch.randperm(n_pairs, generator=gen)
-                n_terms = len(PairedLoss._fields) - (cfg.lambda_cross <= 0)  # no cross term without its weight
                 sums = torch.zeros(n_terms, dtype=torch.float64)
                 for start in range(0, n_pairs, cfg.batch_size):
                     sel = order[start : start + cfg.batch_size]
