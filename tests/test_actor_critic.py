@@ -89,3 +89,17 @@ def test_builder_validation(kwargs):
     args = {"obs_dim": 3, "goal_dim": 2, "action_dim": 1, **kwargs}
     with pytest.raises(ValueError):
         make_ddpg_actor_critic(**args)
+
+
+def test_critic_layer_norm_sits_between_each_hidden_layer_and_its_activation():
+    ac = make_ddpg_actor_critic(6, 3, 2, hidden=(16, 8), critic_layer_norm=True)
+    kinds = [type(m).__name__ for m in ac.critic.module.mlp]
+    assert kinds == ["Linear", "LayerNorm", "ReLU", "Linear", "LayerNorm", "ReLU", "Linear"]
+    assert [m.normalized_shape for m in ac.critic.module.mlp if isinstance(m, torch.nn.LayerNorm)] == [(16,), (8,)]
+    assert not any(isinstance(m, torch.nn.LayerNorm) for m in ac.actor.module.mlp)  # the actor is unchanged
+    plain = make_ddpg_actor_critic(6, 3, 2, hidden=(16, 8))
+    assert not any(isinstance(m, torch.nn.LayerNorm) for m in plain.critic.module.mlp)
+    td = ac.critic(ac.actor(_td()))
+    assert td["state_action_value"].shape == (64, 1) and torch.isfinite(td["state_action_value"]).all()
+    with pytest.raises(TypeError, match="layer_norm must be a bool"):
+        make_ddpg_actor_critic(6, 3, 2, hidden=(8,), critic_layer_norm="yes")

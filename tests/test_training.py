@@ -40,6 +40,8 @@ def test_config_validation():
         DDPGConfig("tbc/FetchPush-v0", demo_her_ratio=1.5)
     with pytest.raises(ValueError, match="demo_her_ratio"):
         DDPGConfig("tbc/FetchPush-v0", demo_her_ratio=True)
+    with pytest.raises(TypeError, match="critic_layer_norm must be a bool"):
+        DDPGConfig("tbc/FetchPush-v0", critic_layer_norm=1)
 
 
 def test_tiny_run_writes_outputs(tmp_path):
@@ -51,6 +53,16 @@ def test_tiny_run_writes_outputs(tmp_path):
     assert saved["finished"] and saved["curve"] == res.curve
     with pytest.raises(ValueError, match="different config"):
         train_ddpg({**TINY, "seed": 1}, tmp_path, progress=False)
+
+
+def test_critic_layer_norm_trains_and_is_saved(tmp_path):
+    res = train_ddpg({**TINY, "total_frames": 200, "critic_layer_norm": True}, tmp_path, progress=False)
+    assert res.frames == 200
+    state = torch.load(tmp_path / "checkpoint.pt", weights_only=False)
+    norms = {k: v for k, v in state["loss"].items() if k.startswith("value_network_params") and k.endswith("mlp.1.weight")}
+    assert norms and all(v.shape == (32,) for v in norms.values())  # LayerNorm(32) after the first layer
+    assert any(not torch.equal(v, torch.ones(32)) for v in norms.values())  # and it was trained
+    assert json.loads((tmp_path / "config.json").read_text())["critic_layer_norm"] is True
 
 
 def _weights(path):

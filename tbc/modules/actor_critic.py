@@ -39,15 +39,22 @@ def _check_dim(name: str, value: int) -> None:
         raise ValueError(f"{name} must be a positive int, got {value!r}")
 
 
-def _mlp(in_dim: int, out_dim: int, hidden: Sequence[int], activation: type[nn.Module]) -> nn.Sequential:
+def _mlp(
+    in_dim: int, out_dim: int, hidden: Sequence[int], activation: type[nn.Module], layer_norm: bool = False
+) -> nn.Sequential:
     if isinstance(hidden, (int, str)) or not all(
         isinstance(h, int) and not isinstance(h, bool) and h > 0 for h in hidden
     ):
         raise ValueError(f"hidden must be a sequence of positive ints, got {hidden!r}")
     layers: list[nn.Module] = []
     last = in_dim
+    if not isinstance(layer_norm, bool):
+        raise TypeError(f"layer_norm must be a bool, got {layer_norm!r}")
     for width in hidden:
-        layers += [nn.Linear(last, width), activation()]
+        layers.append(nn.Linear(last, width))
+        if layer_norm:
+            layers.append(nn.LayerNorm(width))
+        layers.append(activation())
         last = width
     layers.append(nn.Linear(last, out_dim))
     return nn.Sequential(*layers)
@@ -104,6 +111,8 @@ class GoalConditionedCriticNet(nn.Module):
         action_dim: Size of the action.
         hidden: Widths of the hidden layers. Defaults to ``(256, 256, 256)``.
         activation: Hidden activation class. Defaults to :class:`torch.nn.ReLU`.
+        layer_norm: Put a :class:`torch.nn.LayerNorm` between each hidden layer and its activation
+            (as the critics of RLPD and CrossQ do). Defaults to ``False`` (HER baselines).
 
     Example:
         >>> import torch
@@ -112,6 +121,9 @@ class GoalConditionedCriticNet(nn.Module):
         >>> net = GoalConditionedCriticNet(RunningNormalizer(5), RunningNormalizer(3), 4, hidden=(16,))
         >>> net(torch.randn(7, 5), torch.randn(7, 3), torch.rand(7, 4)).shape
         torch.Size([7, 1])
+        >>> ln = GoalConditionedCriticNet(RunningNormalizer(5), RunningNormalizer(3), 4, hidden=(16,), layer_norm=True)
+        >>> type(ln.mlp[1]).__name__
+        'LayerNorm'
     """
 
     def __init__(
@@ -121,13 +133,14 @@ class GoalConditionedCriticNet(nn.Module):
         action_dim: int,
         hidden: Sequence[int] = (256, 256, 256),
         activation: type[nn.Module] = nn.ReLU,
+        layer_norm: bool = False,
     ) -> None:
         super().__init__()
         _check_dim("action_dim", action_dim)
         self.obs_normalizer = obs_normalizer
         self.goal_normalizer = goal_normalizer
         in_dim = obs_normalizer.num_features + goal_normalizer.num_features + action_dim
-        self.mlp = _mlp(in_dim, 1, hidden, activation)
+        self.mlp = _mlp(in_dim, 1, hidden, activation, layer_norm)
 
     def forward(
         self, observation: torch.Tensor, desired_goal: torch.Tensor, action: torch.Tensor
@@ -264,6 +277,7 @@ def make_ddpg_actor_critic(
     *,
     activation: type[nn.Module] = nn.ReLU,
     critic_hidden: Sequence[int] | None = None,
+    critic_layer_norm: bool = False,
     norm_clip: float | None = 5.0,
     norm_eps: float = 1e-2,
     noise_sigma: float = 0.2,
@@ -284,6 +298,8 @@ def make_ddpg_actor_critic(
             Defaults to ``(256, 256, 256)``.
         activation: Hidden activation class. Defaults to ReLU.
         critic_hidden: Hidden widths of the critic; ``None`` uses ``hidden``.
+        critic_layer_norm: LayerNorm after each hidden layer of the critic (before its activation).
+            Defaults to ``False``.
         norm_clip: Clip of the normalised inputs (``None``: no clip). Defaults to 5.
         norm_eps: Lower bound of the normalisers' std. Defaults to 0.01.
         noise_sigma: Gaussian exploration noise. Defaults to 0.2.
@@ -319,7 +335,8 @@ def make_ddpg_actor_critic(
     goal_norm = RunningNormalizer(goal_dim, clip=norm_clip, eps=norm_eps)
     actor_net = GoalConditionedActorNet(obs_norm, goal_norm, action_dim, hidden, activation)
     critic_net = GoalConditionedCriticNet(
-        obs_norm, goal_norm, action_dim, hidden if critic_hidden is None else critic_hidden, activation
+        obs_norm, goal_norm, action_dim, hidden if critic_hidden is None else critic_hidden, activation,
+        layer_norm=critic_layer_norm,
     )
     spec = Bounded(-torch.ones(action_dim), torch.ones(action_dim), (action_dim,))
     actor = Actor(actor_net, in_keys=[obs_key, goal_key], out_keys=[action_key], spec=spec)

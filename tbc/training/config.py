@@ -35,6 +35,8 @@ class DDPGConfig:
         critic_lr: Adam learning rate of the critic.
         polyak: Target update ``target = polyak * target + (1 - polyak) * online``, once per cycle.
         hidden: Hidden widths of actor and critic.
+        critic_layer_norm: A LayerNorm after each hidden layer of the critic, before its activation (as
+            in RLPD and CrossQ); off by default (HER baselines), so saved configs keep their meaning.
         action_l2: Weight of the action penalty in the actor loss.
         noise_sigma: Gaussian exploration noise.
         random_eps: Probability of a uniform random action while collecting.
@@ -121,6 +123,7 @@ class DDPGConfig:
     critic_lr: float = 1e-3
     polyak: float = 0.95
     hidden: tuple[int, ...] = (256, 256, 256)
+    critic_layer_norm: bool = False
     action_l2: float = 1.0
     noise_sigma: float = 0.2
     random_eps: float = 0.3
@@ -174,7 +177,7 @@ class DDPGConfig:
                 raise ValueError(f"DDPGConfig.{name} must be a finite number >= 0, got {getattr(self, name)!r}")
         if not 0.0 <= self.random_eps <= 1.0:
             raise ValueError(f"DDPGConfig.random_eps must be in [0, 1], got {self.random_eps!r}")
-        for name in ("q_filter", "fused_adam"):
+        for name in ("q_filter", "fused_adam", "critic_layer_norm"):
             if not isinstance(getattr(self, name), bool):
                 raise TypeError(f"DDPGConfig.{name} must be a bool, got {getattr(self, name)!r}")
         if not isinstance(self.make_kwargs, dict):

@@ -103,6 +103,7 @@ def _build(cfg: DDPGConfig, env, device: torch.device | None = None):
     goal_dim = env.observation_spec["desired_goal"].shape[-1]
     act_dim = env.action_spec.shape[-1]
     ac = make_ddpg_actor_critic(obs_dim, goal_dim, act_dim, hidden=cfg.hidden,
+                                critic_layer_norm=cfg.critic_layer_norm,
                                 noise_sigma=cfg.noise_sigma, random_eps=cfg.random_eps)
     device = torch.device("cpu") if device is None else device
     ac.actor.to(device)  # the learner's networks (and their shared normalisers) live on the learner device
