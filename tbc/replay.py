@@ -306,6 +306,7 @@ def make_her_buffer(
     gamma: float | None = None,
     priority: Literal["uniform", "goal_motion"] = "uniform",
     motion_clip: float = 0.1,
+    motion_axis_weights: tuple[float, ...] | None = None,
     **kwargs: Any,
 ) -> EpisodeHERReplayBuffer:
     """Build a HER replay buffer for goal-conditioned DDPG (see the module notes).
@@ -333,6 +334,7 @@ def make_her_buffer(
             :class:`~tbc.replay_priority.ProportionalSampler` (no importance weights: the bias towards
             episodes that moved the object is the point).
         motion_clip: ``clip`` of the goal-motion priority (m). Defaults to 0.1.
+        motion_axis_weights: ``axis_weights`` of the goal-motion priority (``None``: all 1).
         **kwargs: Forwarded to :class:`EpisodeHERReplayBuffer` (``sampler``, ``prefetch``, ...).
 
     Returns:
@@ -340,7 +342,8 @@ def make_her_buffer(
 
     Raises:
         ValueError: On a bad ``capacity``, ``batch_size``, ``her_ratio``, ``strategy``, ``storage``,
-            ``priority`` or ``motion_clip``, or ``scratch_dir`` without ``storage="memmap"``.
+            ``priority``, ``motion_clip`` or ``motion_axis_weights``, ``motion_axis_weights`` without
+            ``priority="goal_motion"``, or ``scratch_dir`` without ``storage="memmap"``.
         TypeError: If ``reward_fn`` is not callable.
 
     Example:
@@ -391,9 +394,12 @@ def make_her_buffer(
             raise ValueError("priority='goal_motion' needs a ('next', ...) achieved_goal_key, "
                              f"got {achieved_goal_key!r}")
         kwargs["priority_fn"] = GoalMotionPriority(motion_clip, achieved_goal_key=ag, done_key=end_key,
-                                                   prev_achieved_goal_key=prev[0] if len(prev) == 1 else prev)
+                                                   prev_achieved_goal_key=prev[0] if len(prev) == 1 else prev,
+                                                   axis_weights=motion_axis_weights)
     elif priority != "uniform":
         raise ValueError(f"priority must be 'uniform' or 'goal_motion', got {priority!r}")
+    elif motion_axis_weights is not None:
+        raise ValueError(f"motion_axis_weights ({motion_axis_weights!r}) needs priority='goal_motion'")
     from tbc.envs.factory import GoalReward
 
     if not isinstance(reward_fn, (GoalRewardFn, GoalReward)):  # both already read a TensorDict

@@ -130,12 +130,17 @@ class GoalMotionPriority:
     Args:
         clip: Path length [goal units, m] beyond which an episode is not favoured more. Defaults to 0.1.
         floor: Priority of an episode whose goal never moved; ``None`` for ``clip / 10``.
+        axis_weights: Scale of each goal component in the path length (``None``: all 1). With an object
+            position as the goal, ``(1, 1, 3)`` counts a lift three times a slide of the same length, the
+            height term of Zhao & Tresp's energy: where lifting is the rare skill (Pick & Place), the
+            episodes that lifted the object stand out from those that only pushed it.
         achieved_goal_key: Goal reached by each transition. Defaults to ``("next", "achieved_goal")``.
         prev_achieved_goal_key: Goal before it. Defaults to ``"achieved_goal"``.
         done_key: Episode-end flag. Defaults to ``("next", "done")``.
 
     Raises:
-        ValueError: If ``clip`` or ``floor`` is not positive.
+        ValueError: If ``clip`` or ``floor`` is not positive, or ``axis_weights`` holds a negative or
+            non-finite number or only zeros (at call time: if its length is not the goal's).
 
     Example:
         >>> import torch
@@ -152,13 +157,15 @@ class GoalMotionPriority:
     def __init__(self, clip: float = 0.1, floor: float | None = None, *,
                  achieved_goal_key: NestedKey = ("next", "achieved_goal"),
                  prev_achieved_goal_key: NestedKey = "achieved_goal",
-                 done_key: NestedKey = ("next", "done")) -> None:
+                 done_key: NestedKey = ("next", "done"),
+                 axis_weights: tuple[float, ...] | list[float] | None = None) -> None:
         if isinstance(clip, bool) or not isinstance(clip, (int, float)) or not clip > 0:
             raise ValueError(f"clip must be a positive number, got {clip!r}")
         floor = clip / 10 if floor is None else floor
         if isinstance(floor, bool) or not isinstance(floor, (int, float)) or not floor > 0:
             raise ValueError(f"floor must be a positive number or None, got {floor!r}")
         self.clip, self.floor = float(clip), float(floor)
+        self.axis_weights = None if axis_weights is None else _check_axis_weights(axis_weights)
         self.achieved_goal_key, self.prev_achieved_goal_key = achieved_goal_key, prev_achieved_goal_key
         self.done_key = done_key
 
@@ -169,8 +176,13 @@ class GoalMotionPriority:
         for key in (self.achieved_goal_key, self.prev_achieved_goal_key, self.done_key):
             if data.get(key, None) is None:
                 raise ValueError(f"data has no {key!r} entry, needed for the goal-motion priority")
-        step = torch.linalg.vector_norm(
-            data.get(self.achieved_goal_key).float() - data.get(self.prev_achieved_goal_key).float(), dim=-1)
+        delta = data.get(self.achieved_goal_key).float() - data.get(self.prev_achieved_goal_key).float()
+        if self.axis_weights is not None:
+            if delta.shape[-1] != len(self.axis_weights):
+                raise ValueError(f"axis_weights has {len(self.axis_weights)} entries, the goal "
+                                 f"{delta.shape[-1]} components")
+            delta = delta * torch.tensor(self.axis_weights, dtype=delta.dtype, device=delta.device)
+        step = torch.linalg.vector_norm(delta, dim=-1)
         done = data.get(self.done_key).reshape(data.shape[0], -1)[:, 0].long()
         episode = torch.cumsum(done, 0) - done  # episode number of each row
         length = torch.zeros(int(episode[-1]) + 1 if len(episode) else 0, dtype=step.dtype, device=step.device)
@@ -178,4 +190,19 @@ class GoalMotionPriority:
         return self.floor + length.clamp(max=self.clip)[episode]
 
     def __repr__(self) -> str:
-        return f"GoalMotionPriority(clip={self.clip}, floor={self.floor})"
+        weights = "" if self.axis_weights is None else f", axis_weights={self.axis_weights}"
+        return f"GoalMotionPriority(clip={self.clip}, floor={self.floor}{weights})"
+
+
+def _check_axis_weights(weights: Any) -> tuple[float, ...]:
+    """``weights`` as a tuple of floats, or a ``ValueError``/``TypeError`` saying what is wrong."""
+    import math
+
+    if isinstance(weights, (str, bytes)) or not hasattr(weights, "__iter__"):
+        raise TypeError(f"axis_weights must be a sequence of numbers, got {weights!r}")
+    out = tuple(weights)
+    if not out or any(isinstance(w, bool) or not isinstance(w, (int, float)) for w in out):
+        raise TypeError(f"axis_weights must be a non-empty sequence of numbers, got {weights!r}")
+    if any(not math.isfinite(w) or w < 0 for w in out) or not any(w > 0 for w in out):
+        raise ValueError(f"axis_weights must be finite numbers >= 0, not all 0, got {weights!r}")
+    return tuple(float(w) for w in out)

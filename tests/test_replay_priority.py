@@ -51,6 +51,46 @@ def test_goal_motion_priority_validation(kwargs):
         GoalMotionPriority(**kwargs)
 
 
+def _lift_episode(e: int, dz: float) -> TensorDict:
+    """Episode ``e`` whose achieved goal rises by ``dz`` (z, component 2) and nothing else."""
+    ep = _episode(e, 0.0)
+    for key in ("achieved_goal", ("next", "achieved_goal")):
+        ag = ep.get(key).clone()
+        ag[:, 2] = torch.linspace(0, dz, T + 1)[:-1] if key == "achieved_goal" else torch.linspace(0, dz, T + 1)[1:]
+        ep.set(key, ag)
+    return ep
+
+
+def test_goal_motion_axis_weights_favour_lifts():
+    data = torch.cat([_episode(0, 0.04), _lift_episode(1, 0.04)], 0)
+    plain = GoalMotionPriority(clip=0.5)(data)
+    torch.testing.assert_close(plain[:T], plain[T:])  # the same path length either way
+    weighted = GoalMotionPriority(clip=0.5, axis_weights=(1, 1, 3))(data)
+    torch.testing.assert_close(weighted[:T], torch.full((T,), 0.05 + 0.04))
+    torch.testing.assert_close(weighted[T:], torch.full((T,), 0.05 + 0.12))
+    assert "axis_weights=(1.0, 1.0, 3.0)" in repr(GoalMotionPriority(axis_weights=[1, 1, 3]))
+
+
+@pytest.mark.parametrize("weights, err", [((1, -1, 1), ValueError), ((0, 0, 0), ValueError),
+                                          ((1, float("nan"), 1), ValueError), ((), TypeError),
+                                          ("113", TypeError), ((1, True, 1), TypeError), (3, TypeError)])
+def test_goal_motion_axis_weights_validation(weights, err):
+    with pytest.raises(err, match="axis_weights"):
+        GoalMotionPriority(axis_weights=weights)
+
+
+def test_goal_motion_axis_weights_must_match_the_goal():
+    with pytest.raises(ValueError, match="axis_weights has 2 entries, the goal 3"):
+        GoalMotionPriority(axis_weights=(1, 1))(_episode(0, 0.1))
+
+
+def test_make_her_buffer_motion_axis_weights():
+    rb = make_her_buffer(sparse_goal_reward, 10 * T, 4, priority="goal_motion", motion_axis_weights=(1, 1, 3))
+    assert rb.priority_fn.axis_weights == (1.0, 1.0, 3.0)
+    with pytest.raises(ValueError, match="needs priority='goal_motion'"):
+        make_her_buffer(sparse_goal_reward, 10, 2, motion_axis_weights=(1, 1, 3))
+
+
 def test_goal_motion_priority_needs_its_keys():
     with pytest.raises(ValueError, match="achieved_goal"):
         GoalMotionPriority()(TensorDict({"x": torch.zeros(4)}, [4]))

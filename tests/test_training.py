@@ -42,6 +42,10 @@ def test_config_validation():
         DDPGConfig("tbc/FetchPush-v0", demo_her_ratio=True)
     with pytest.raises(TypeError, match="critic_layer_norm must be a bool"):
         DDPGConfig("tbc/FetchPush-v0", critic_layer_norm=1)
+    with pytest.raises(ValueError, match="motion_axis_weights .* needs replay_priority='goal_motion'"):
+        DDPGConfig("tbc/FetchPush-v0", motion_axis_weights=[1, 1, 3])
+    with pytest.raises(ValueError, match="DDPGConfig.motion_axis_weights: axis_weights must be finite"):
+        DDPGConfig("tbc/FetchPush-v0", replay_priority="goal_motion", motion_axis_weights=[1, -1, 3])
 
 
 def test_tiny_run_writes_outputs(tmp_path):
@@ -63,6 +67,18 @@ def test_critic_layer_norm_trains_and_is_saved(tmp_path):
     assert norms and all(v.shape == (32,) for v in norms.values())  # LayerNorm(32) after the first layer
     assert any(not torch.equal(v, torch.ones(32)) for v in norms.values())  # and it was trained
     assert json.loads((tmp_path / "config.json").read_text())["critic_layer_norm"] is True
+
+
+def test_motion_axis_weights_run_and_round_trip(tmp_path):
+    cfg = {**TINY, "total_frames": 100, "eval_every": 100, "checkpoint_every": 0,
+           "replay_priority": "goal_motion", "motion_axis_weights": [1, 1, 3]}
+    res = train_ddpg(cfg, tmp_path, progress=False)
+    assert res.frames == 100
+    saved = json.loads((tmp_path / "config.json").read_text())
+    assert saved["motion_axis_weights"] == [1.0, 1.0, 3.0]
+    assert DDPGConfig.from_dict(saved).motion_axis_weights == (1.0, 1.0, 3.0)
+    with pytest.raises(ValueError, match="motion_axis_weights has 2 entries, tbc/FetchPush-v0's goal 3"):
+        train_ddpg({**cfg, "motion_axis_weights": [1, 3]}, tmp_path / "bad", progress=False)
 
 
 def _weights(path):

@@ -75,6 +75,9 @@ class DDPGConfig:
             ``"goal_motion"`` (in proportion to how far the achieved goal travelled, see
             :class:`tbc.replay_priority.GoalMotionPriority`).
         motion_clip: Path length (m) beyond which ``"goal_motion"`` favours an episode no more.
+        motion_axis_weights: Scale of each goal component in ``"goal_motion"``'s path length (``None``:
+            all 1; ``(1, 1, 3)`` favours episodes that lifted the object, see
+            :class:`tbc.replay_priority.GoalMotionPriority`).
         policy_delay: The actor learns on every ``policy_delay``-th update of a cycle (the first one
             included) and the critic on all of them: TD3's delayed policy update (Fujimoto et al. 2018). An
             update without the actor costs about half of one with it (6.93 against 12.53 ms for the default
@@ -149,6 +152,7 @@ class DDPGConfig:
     n_steps_frames: int = 0
     replay_priority: str = "uniform"
     motion_clip: float = 0.1
+    motion_axis_weights: tuple[float, ...] | None = None
     make_kwargs: dict[str, Any] = field(default_factory=dict)
     device: str = "auto"
     collector: str = "single"
@@ -213,6 +217,16 @@ class DDPGConfig:
             raise ValueError(f"DDPGConfig.replay_priority must be 'uniform' or 'goal_motion', got {self.replay_priority!r}")
         if not (math.isfinite(self.motion_clip) and self.motion_clip > 0):
             raise ValueError(f"DDPGConfig.motion_clip must be a finite number > 0, got {self.motion_clip!r}")
+        if self.motion_axis_weights is not None:
+            from tbc.replay_priority import _check_axis_weights
+
+            try:
+                self.motion_axis_weights = _check_axis_weights(self.motion_axis_weights)
+            except (TypeError, ValueError) as err:
+                raise type(err)(f"DDPGConfig.motion_axis_weights: {err}") from None
+            if self.replay_priority != "goal_motion":
+                raise ValueError(f"DDPGConfig.motion_axis_weights ({self.motion_axis_weights!r}) needs "
+                                 f"replay_priority='goal_motion', got {self.replay_priority!r}")
         if self.bc_schedule not in ("constant", "linear", "exponential"):
             raise ValueError(f"DDPGConfig.bc_schedule must be 'constant', 'linear' or 'exponential', got {self.bc_schedule!r}")
         if not _DEVICE.fullmatch(self.device):
@@ -252,4 +266,6 @@ class DDPGConfig:
         """JSON-friendly dict."""
         d = dataclasses.asdict(self)
         d["hidden"] = list(self.hidden)
+        if self.motion_axis_weights is not None:
+            d["motion_axis_weights"] = list(self.motion_axis_weights)
         return d

@@ -102,6 +102,9 @@ def _build(cfg: DDPGConfig, env, device: torch.device | None = None):
     obs_dim = env.observation_spec["observation"].shape[-1]
     goal_dim = env.observation_spec["desired_goal"].shape[-1]
     act_dim = env.action_spec.shape[-1]
+    if cfg.motion_axis_weights is not None and len(cfg.motion_axis_weights) != goal_dim:
+        raise ValueError(f"DDPGConfig.motion_axis_weights has {len(cfg.motion_axis_weights)} entries, "
+                         f"{cfg.env_id}'s goal {goal_dim} components")
     ac = make_ddpg_actor_critic(obs_dim, goal_dim, act_dim, hidden=cfg.hidden,
                                 critic_layer_norm=cfg.critic_layer_norm,
                                 noise_sigma=cfg.noise_sigma, random_eps=cfg.random_eps)
@@ -110,7 +113,8 @@ def _build(cfg: DDPGConfig, env, device: torch.device | None = None):
     ac.critic.to(device)
     buffer = make_her_buffer(env.reward_fn, cfg.buffer_size, cfg.batch_size, her_ratio=cfg.her_ratio,
                              device=device, n_steps=cfg.n_steps, gamma=cfg.gamma,
-                             priority=cfg.replay_priority, motion_clip=cfg.motion_clip)
+                             priority=cfg.replay_priority, motion_clip=cfg.motion_clip,
+                             motion_axis_weights=cfg.motion_axis_weights)
     schedule = BCWeightSchedule(cfg.bc_coef, cfg.bc_final if cfg.bc_schedule != "constant" else cfg.bc_coef,
                                 kind=cfg.bc_schedule, num_steps=cfg.bc_steps) if cfg.bc_schedule != "exponential" \
         else BCWeightSchedule(cfg.bc_coef, cfg.bc_final, kind="exponential", num_steps=cfg.bc_steps)
