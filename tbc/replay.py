@@ -307,6 +307,7 @@ def make_her_buffer(
     priority: Literal["uniform", "goal_motion"] = "uniform",
     motion_clip: float = 0.1,
     motion_axis_weights: tuple[float, ...] | None = None,
+    motion_floor: float | None = None,
     **kwargs: Any,
 ) -> EpisodeHERReplayBuffer:
     """Build a HER replay buffer for goal-conditioned DDPG (see the module notes).
@@ -335,6 +336,7 @@ def make_her_buffer(
             episodes that moved the object is the point).
         motion_clip: ``clip`` of the goal-motion priority (m). Defaults to 0.1.
         motion_axis_weights: ``axis_weights`` of the goal-motion priority (``None``: all 1).
+        motion_floor: ``floor`` of the goal-motion priority (``None``: ``motion_clip / 10``).
         **kwargs: Forwarded to :class:`EpisodeHERReplayBuffer` (``sampler``, ``prefetch``, ...).
 
     Returns:
@@ -342,8 +344,8 @@ def make_her_buffer(
 
     Raises:
         ValueError: On a bad ``capacity``, ``batch_size``, ``her_ratio``, ``strategy``, ``storage``,
-            ``priority``, ``motion_clip`` or ``motion_axis_weights``, ``motion_axis_weights`` without
-            ``priority="goal_motion"``, or ``scratch_dir`` without ``storage="memmap"``.
+            ``priority``, ``motion_clip``, ``motion_axis_weights`` or ``motion_floor``, either of the last
+            two without ``priority="goal_motion"``, or ``scratch_dir`` without ``storage="memmap"``.
         TypeError: If ``reward_fn`` is not callable.
 
     Example:
@@ -395,11 +397,12 @@ def make_her_buffer(
                              f"got {achieved_goal_key!r}")
         kwargs["priority_fn"] = GoalMotionPriority(motion_clip, achieved_goal_key=ag, done_key=end_key,
                                                    prev_achieved_goal_key=prev[0] if len(prev) == 1 else prev,
-                                                   axis_weights=motion_axis_weights)
+                                                   axis_weights=motion_axis_weights, floor=motion_floor)
     elif priority != "uniform":
         raise ValueError(f"priority must be 'uniform' or 'goal_motion', got {priority!r}")
-    elif motion_axis_weights is not None:
-        raise ValueError(f"motion_axis_weights ({motion_axis_weights!r}) needs priority='goal_motion'")
+    elif motion_axis_weights is not None or motion_floor is not None:
+        raise ValueError(f"motion_axis_weights ({motion_axis_weights!r}) and motion_floor ({motion_floor!r}) "
+                         "need priority='goal_motion'")
     from tbc.envs.factory import GoalReward
 
     if not isinstance(reward_fn, (GoalRewardFn, GoalReward)):  # both already read a TensorDict

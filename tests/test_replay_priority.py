@@ -85,10 +85,16 @@ def test_goal_motion_axis_weights_must_match_the_goal():
 
 
 def test_make_her_buffer_motion_axis_weights():
-    rb = make_her_buffer(sparse_goal_reward, 10 * T, 4, priority="goal_motion", motion_axis_weights=(1, 1, 3))
+    rb = make_her_buffer(sparse_goal_reward, 10 * T, 4, priority="goal_motion", motion_clip=0.4,
+                         motion_axis_weights=(1, 1, 3), motion_floor=0.01)
     assert rb.priority_fn.axis_weights == (1.0, 1.0, 3.0)
-    with pytest.raises(ValueError, match="needs priority='goal_motion'"):
+    assert (rb.priority_fn.clip, rb.priority_fn.floor) == (0.4, 0.01)
+    assert make_her_buffer(sparse_goal_reward, 10, 2, priority="goal_motion", motion_clip=0.4).priority_fn.floor \
+        == pytest.approx(0.04)
+    with pytest.raises(ValueError, match="need priority='goal_motion'"):
         make_her_buffer(sparse_goal_reward, 10, 2, motion_axis_weights=(1, 1, 3))
+    with pytest.raises(ValueError, match="need priority='goal_motion'"):
+        make_her_buffer(sparse_goal_reward, 10, 2, motion_floor=0.01)
 
 
 def test_goal_motion_priority_needs_its_keys():

@@ -46,6 +46,10 @@ def test_config_validation():
         DDPGConfig("tbc/FetchPush-v0", motion_axis_weights=[1, 1, 3])
     with pytest.raises(ValueError, match="DDPGConfig.motion_axis_weights: axis_weights must be finite"):
         DDPGConfig("tbc/FetchPush-v0", replay_priority="goal_motion", motion_axis_weights=[1, -1, 3])
+    with pytest.raises(ValueError, match="motion_floor must be None or a finite number > 0"):
+        DDPGConfig("tbc/FetchPush-v0", replay_priority="goal_motion", motion_floor=0.0)
+    with pytest.raises(ValueError, match="motion_floor .* needs replay_priority='goal_motion'"):
+        DDPGConfig("tbc/FetchPush-v0", motion_floor=0.01)
 
 
 def test_tiny_run_writes_outputs(tmp_path):
@@ -71,12 +75,13 @@ def test_critic_layer_norm_trains_and_is_saved(tmp_path):
 
 def test_motion_axis_weights_run_and_round_trip(tmp_path):
     cfg = {**TINY, "total_frames": 100, "eval_every": 100, "checkpoint_every": 0,
-           "replay_priority": "goal_motion", "motion_axis_weights": [1, 1, 3]}
+           "replay_priority": "goal_motion", "motion_axis_weights": [1, 1, 3], "motion_floor": 0.01}
     res = train_ddpg(cfg, tmp_path, progress=False)
     assert res.frames == 100
     saved = json.loads((tmp_path / "config.json").read_text())
     assert saved["motion_axis_weights"] == [1.0, 1.0, 3.0]
     assert DDPGConfig.from_dict(saved).motion_axis_weights == (1.0, 1.0, 3.0)
+    assert saved["motion_floor"] == 0.01
     with pytest.raises(ValueError, match="motion_axis_weights has 2 entries, tbc/FetchPush-v0's goal 3"):
         train_ddpg({**cfg, "motion_axis_weights": [1, 3]}, tmp_path / "bad", progress=False)
 

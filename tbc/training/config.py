@@ -74,6 +74,9 @@ class DDPGConfig:
         replay_priority: How the agent buffer draws episodes: ``"uniform"`` (HER baselines) or
             ``"goal_motion"`` (in proportion to how far the achieved goal travelled, see
             :class:`tbc.replay_priority.GoalMotionPriority`).
+        motion_floor: Priority of an episode whose goal never moved under ``"goal_motion"`` (``None``:
+            ``motion_clip / 10``); with a larger ``motion_clip`` a smaller floor keeps the early pull towards
+            the episodes that moved the object at all.
         motion_clip: Path length (m) beyond which ``"goal_motion"`` favours an episode no more.
         motion_axis_weights: Scale of each goal component in ``"goal_motion"``'s path length (``None``:
             all 1; ``(1, 1, 3)`` favours episodes that lifted the object, see
@@ -153,6 +156,7 @@ class DDPGConfig:
     replay_priority: str = "uniform"
     motion_clip: float = 0.1
     motion_axis_weights: tuple[float, ...] | None = None
+    motion_floor: float | None = None
     make_kwargs: dict[str, Any] = field(default_factory=dict)
     device: str = "auto"
     collector: str = "single"
@@ -226,6 +230,13 @@ class DDPGConfig:
                 raise type(err)(f"DDPGConfig.motion_axis_weights: {err}") from None
             if self.replay_priority != "goal_motion":
                 raise ValueError(f"DDPGConfig.motion_axis_weights ({self.motion_axis_weights!r}) needs "
+                                 f"replay_priority='goal_motion', got {self.replay_priority!r}")
+        if self.motion_floor is not None:
+            if isinstance(self.motion_floor, bool) or not isinstance(self.motion_floor, (int, float)) \
+                    or not (math.isfinite(self.motion_floor) and self.motion_floor > 0):
+                raise ValueError(f"DDPGConfig.motion_floor must be None or a finite number > 0, got {self.motion_floor!r}")
+            if self.replay_priority != "goal_motion":
+                raise ValueError(f"DDPGConfig.motion_floor ({self.motion_floor!r}) needs "
                                  f"replay_priority='goal_motion', got {self.replay_priority!r}")
         if self.bc_schedule not in ("constant", "linear", "exponential"):
             raise ValueError(f"DDPGConfig.bc_schedule must be 'constant', 'linear' or 'exponential', got {self.bc_schedule!r}")

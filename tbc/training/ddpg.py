@@ -114,7 +114,7 @@ def _build(cfg: DDPGConfig, env, device: torch.device | None = None):
     buffer = make_her_buffer(env.reward_fn, cfg.buffer_size, cfg.batch_size, her_ratio=cfg.her_ratio,
                              device=device, n_steps=cfg.n_steps, gamma=cfg.gamma,
                              priority=cfg.replay_priority, motion_clip=cfg.motion_clip,
-                             motion_axis_weights=cfg.motion_axis_weights)
+                             motion_axis_weights=cfg.motion_axis_weights, motion_floor=cfg.motion_floor)
     schedule = BCWeightSchedule(cfg.bc_coef, cfg.bc_final if cfg.bc_schedule != "constant" else cfg.bc_coef,
                                 kind=cfg.bc_schedule, num_steps=cfg.bc_steps) if cfg.bc_schedule != "exponential" \
         else BCWeightSchedule(cfg.bc_coef, cfg.bc_final, kind="exponential", num_steps=cfg.bc_steps)
