@@ -74,13 +74,13 @@ class DDPGConfig:
         replay_priority: How the agent buffer draws episodes: ``"uniform"`` (HER baselines) or
             ``"goal_motion"`` (in proportion to how far the achieved goal travelled, see
             :class:`tbc.replay_priority.GoalMotionPriority`).
-        motion_floor: Priority of an episode whose goal never moved under ``"goal_motion"`` (``None``:
-            ``motion_clip / 10``); with a larger ``motion_clip`` a smaller floor keeps the early pull towards
-            the episodes that moved the object at all.
         motion_clip: Path length (m) beyond which ``"goal_motion"`` favours an episode no more.
         motion_axis_weights: Scale of each goal component in ``"goal_motion"``'s path length (``None``:
             all 1; ``(1, 1, 3)`` favours episodes that lifted the object, see
             :class:`tbc.replay_priority.GoalMotionPriority`).
+        motion_floor: Priority of an episode whose goal never moved under ``"goal_motion"`` (``None``:
+            ``motion_clip / 10``); with a larger ``motion_clip`` a smaller floor keeps the early pull towards
+            the episodes that moved the object at all.
         policy_delay: The actor learns on every ``policy_delay``-th update of a cycle (the first one
             included) and the critic on all of them: TD3's delayed policy update (Fujimoto et al. 2018). An
             update without the actor costs about half of one with it (6.93 against 12.53 ms for the default
