@@ -75,6 +75,27 @@ def test_exploration_statistics_and_deterministic_passthrough():
             assert torch.equal(run(explore, base), base)
 
 
+def test_random_eps_can_change_and_travels_with_the_weights():
+    """The share of random actions is a buffer: settable, validated, and copied by a weight sync."""
+    from tensordict import TensorDict as TD
+
+    explore = GaussianEpsilonRandomModule(sigma=0.0, random_eps=0.3)
+    explore.random_eps = 0.0
+    base = torch.zeros(5000, 2)
+    assert torch.equal(explore(TD({"action": base.clone()}, [5000]))["action"], base)
+    explore.random_eps = 1.0
+    assert (explore(TD({"action": base.clone()}, [5000]))["action"] != 0).all(-1).float().mean() > 0.99
+    for bad in (-0.1, 1.5, True, "0.2"):
+        with pytest.raises(ValueError, match="random_eps must be in"):
+            explore.random_eps = bad
+    assert explore.random_eps == 1.0
+    learner = make_ddpg_actor_critic(10, 3, 4, hidden=(8,), random_eps=0.3)
+    copy = make_ddpg_actor_critic(10, 3, 4, hidden=(8,), random_eps=0.3)
+    learner.exploration_policy.module[-1].random_eps = 0.05
+    TD.from_module(copy.exploration_policy).data.update_(TD.from_module(learner.exploration_policy).data)  # a sync
+    assert copy.exploration_policy.module[-1].random_eps == pytest.approx(0.05)
+
+
 def test_exploration_policy_runs():
     ac = make_ddpg_actor_critic(6, 3, 2, hidden=(8,))
     with set_exploration_type(ExplorationType.RANDOM):

@@ -258,6 +258,39 @@ def test_n_steps_frames_switches_to_one_step_returns(tmp_path, monkeypatch):
         DDPGConfig.from_dict({**cfg, "n_steps": 1})
 
 
+@pytest.mark.parametrize("collector", ["single", "multisync"])
+def test_random_eps_schedule_reaches_the_collector(tmp_path, monkeypatch, collector):
+    """``random_eps`` 1 -> 0 over 100 steps: random actions in cycle 0, about half in cycle 1, none after.
+
+    The actor and the normalisers stay frozen for the whole run, so the final actor is the one that
+    collected every batch and the share of actions it did not take is the share of random actions. With
+    ``"multisync"`` the batches come from a worker process: the schedule's value must travel with the weights.
+    """
+    import tbc.replay
+
+    batches, real = [], tbc.replay.EpisodeWriter.extend
+    monkeypatch.setattr(tbc.replay.EpisodeWriter, "extend",
+                        lambda self, data, *a, **kw: (batches.append(data.clone()), real(self, data, *a, **kw))[1])
+    cfg = {**TINY, "total_frames": 250, "checkpoint_every": 0, "eval_every": 1000, "eval_episodes": 1,
+           "collector": collector, "noise_sigma": 0.0, "random_eps": 1.0, "random_eps_final": 0.0,
+           "random_eps_frames": 100, "actor_frozen_frames": 1000, "normalizer_frozen_frames": 1000}
+    res = train_ddpg(cfg, tmp_path, progress=False)
+    assert len(batches) == 5
+    random_share = []
+    for batch in batches:
+        taken = batch.reshape(-1)
+        with torch.no_grad():
+            own = res.actor(taken.select("observation", "desired_goal").clone())["action"]
+        random_share.append(float((~torch.isclose(own, taken["action"], atol=1e-5).all(-1)).float().mean()))
+    assert random_share[0] == 1.0 and 0.2 < random_share[1] < 0.8 and random_share[2:] == [0.0, 0.0, 0.0]
+    with pytest.raises(ValueError, match="random_eps_final .* needs random_eps_frames >= 1"):
+        DDPGConfig.from_dict({**cfg, "random_eps_frames": 0})
+    with pytest.raises(ValueError, match="random_eps_frames .* needs random_eps_final"):
+        DDPGConfig.from_dict({**cfg, "random_eps_final": None})
+    with pytest.raises(ValueError, match="random_eps_final must be None or in"):
+        DDPGConfig.from_dict({**cfg, "random_eps_final": 1.5})
+
+
 def test_policy_delay_steps_the_actor_on_every_kth_update(tmp_path):
     """``policy_delay=3`` with 4 updates per cycle: the actor steps on updates 0 and 3 of each cycle."""
     cfg = {**TINY, "total_frames": 200, "checkpoint_every": 0, "eval_every": 1000, "eval_episodes": 1}

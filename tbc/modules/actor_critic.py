@@ -160,6 +160,10 @@ class GaussianEpsilonRandomModule(TensorDictModuleBase):
     ``set_exploration_type(ExplorationType.DETERMINISTIC)`` (evaluation, TorchRL losses) it passes
     the action through.
 
+    ``random_eps`` can be changed between batches (an exploration schedule); it is kept in a buffer, so
+    :func:`tbc.collectors.sync_policy_weights` carries a new value to collector worker processes with
+    the weights.
+
     Args:
         sigma: Standard deviation of the Gaussian noise. Defaults to 0.2.
         random_eps: Probability of a uniform random action. Defaults to 0.3.
@@ -205,7 +209,7 @@ class GaussianEpsilonRandomModule(TensorDictModuleBase):
         self.in_keys = [action_key]
         self.out_keys = [action_key]
         self.sigma = float(sigma)
-        self.random_eps = float(random_eps)
+        self.register_buffer("_random_eps", torch.tensor(float(random_eps)))
         self.low = float(low)
         self.high = float(high)
 
@@ -216,9 +220,20 @@ class GaussianEpsilonRandomModule(TensorDictModuleBase):
         action = tensordict.get(self.action_key)
         noisy = (action + self.sigma * torch.randn_like(action)).clamp(self.low, self.high)
         uniform = torch.empty_like(action).uniform_(self.low, self.high)
-        pick = torch.rand(action.shape[:-1] + (1,), device=action.device) < self.random_eps
+        pick = torch.rand(action.shape[:-1] + (1,), device=action.device) < self._random_eps.to(action.device)
         tensordict.set(self.action_key, torch.where(pick, uniform, noisy))
         return tensordict
+
+    @property
+    def random_eps(self) -> float:
+        """Probability of a uniform random action."""
+        return float(self._random_eps)
+
+    @random_eps.setter
+    def random_eps(self, value: float) -> None:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 <= float(value) <= 1.0:
+            raise ValueError(f"random_eps must be in [0, 1], got {value!r}")
+        self._random_eps.fill_(float(value))
 
     def extra_repr(self) -> str:
         return f"sigma={self.sigma}, random_eps={self.random_eps}, low={self.low}, high={self.high}"

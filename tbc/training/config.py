@@ -39,7 +39,14 @@ class DDPGConfig:
             in RLPD and CrossQ); off by default (HER baselines), so saved configs keep their meaning.
         action_l2: Weight of the action penalty in the actor loss.
         noise_sigma: Gaussian exploration noise.
-        random_eps: Probability of a uniform random action while collecting.
+        random_eps: Probability of a uniform random action while collecting (at step 0 when
+            ``random_eps_final`` is set).
+        random_eps_final: Anneal the share of random actions linearly from ``random_eps`` at step 0 to
+            this value at ``random_eps_frames`` online env steps, constant after (``None``: constant
+            ``random_eps``). A random action also randomises the gripper, so a high share drops what the
+            policy holds: the scripted Fetch Pick & Place teacher with ``noise_sigma=0.2`` solves 0.97 of
+            its goals in the air with ``random_eps=0``, 0.25 with 0.1 and 0.07 with 0.3.
+        random_eps_frames: Online env steps of that annealing (needs ``random_eps_final``).
         eval_every: Env steps between evaluations.
         eval_episodes: Fixed evaluation episodes (seeds ``eval_seed ...``).
         eval_seed: First evaluation seed (disjoint from training seeds).
@@ -133,6 +140,8 @@ class DDPGConfig:
     action_l2: float = 1.0
     noise_sigma: float = 0.2
     random_eps: float = 0.3
+    random_eps_final: float | None = None
+    random_eps_frames: int = 0
     eval_every: int = 10_000
     eval_episodes: int = 100
     eval_seed: int = 1_000_000
@@ -185,6 +194,16 @@ class DDPGConfig:
                 raise ValueError(f"DDPGConfig.{name} must be a finite number >= 0, got {getattr(self, name)!r}")
         if not 0.0 <= self.random_eps <= 1.0:
             raise ValueError(f"DDPGConfig.random_eps must be in [0, 1], got {self.random_eps!r}")
+        if self.random_eps_final is not None:
+            if isinstance(self.random_eps_final, bool) or not isinstance(self.random_eps_final, (int, float)) \
+                    or not 0.0 <= self.random_eps_final <= 1.0:
+                raise ValueError(f"DDPGConfig.random_eps_final must be None or in [0, 1], got {self.random_eps_final!r}")
+            if self.random_eps_frames < 1:
+                raise ValueError(f"DDPGConfig.random_eps_final ({self.random_eps_final!r}) needs random_eps_frames "
+                                 f">= 1, got {self.random_eps_frames!r}")
+        elif self.random_eps_frames:
+            raise ValueError(f"DDPGConfig.random_eps_frames ({self.random_eps_frames!r}) needs random_eps_final, "
+                             "got None")
         for name in ("q_filter", "fused_adam", "critic_layer_norm"):
             if not isinstance(getattr(self, name), bool):
                 raise TypeError(f"DDPGConfig.{name} must be a bool, got {getattr(self, name)!r}")
@@ -199,7 +218,7 @@ class DDPGConfig:
             if getattr(self, name) < 1:
                 raise ValueError(f"DDPGConfig.{name} must be >= 1, got {getattr(self, name)!r}")
         for name in ("checkpoint_every", "demo_batch_size", "pretrain_updates", "guide_cycles",
-                     "actor_frozen_frames", "normalizer_frozen_frames", "n_steps_frames"):
+                     "actor_frozen_frames", "normalizer_frozen_frames", "n_steps_frames", "random_eps_frames"):
             if getattr(self, name) < 0:
                 raise ValueError(f"DDPGConfig.{name} must be >= 0, got {getattr(self, name)!r}")
         for name in ("her_ratio", "polyak"):
@@ -263,6 +282,20 @@ class DDPGConfig:
             raise ValueError(f"unknown env id {self.env_id!r}; valid tbc ids: {list(tbc.envs.ENV_IDS)}")
         if not all(isinstance(h, int) and h > 0 for h in self.hidden):
             raise ValueError(f"DDPGConfig.hidden must be positive ints, got {self.hidden!r}")
+
+    def random_eps_at(self, frames: int) -> float:
+        """The share of random actions for collection after ``frames`` online env steps.
+
+        Example:
+            >>> from tbc.training import DDPGConfig
+            >>> cfg = DDPGConfig("tbc/FetchPush-v0", random_eps=0.3, random_eps_final=0.1, random_eps_frames=100)
+            >>> [round(cfg.random_eps_at(f), 3) for f in (0, 50, 100, 500)]
+            [0.3, 0.2, 0.1, 0.1]
+        """
+        if self.random_eps_final is None:
+            return self.random_eps
+        share = min(max(frames, 0) / self.random_eps_frames, 1.0)
+        return self.random_eps + share * (self.random_eps_final - self.random_eps)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> DDPGConfig:

@@ -275,6 +275,8 @@ def train_ddpg(
 
     eval_env = gym.make(cfg.env_id, **cfg.make_kwargs)
     bar = tqdm(total=cfg.total_frames, initial=frames, desc=f"DDPG {cfg.env_id}", disable=not progress, unit="step")
+    explore = ac.exploration_policy.module[-1]  # the GaussianEpsilonRandomModule
+    explore.random_eps = cfg.random_eps_at(frames)  # the schedule's value travels with the weights
     sync_policy_weights(collector, ac.exploration_policy, collect_policy)  # restored / pretrained weights
     asynchronous = cfg.collector == "multiasync"
     if asynchronous:  # seeded once; the workers' env RNGs then run on
@@ -331,6 +333,7 @@ def train_ddpg(
                 if train_actor:
                     actor_stats = stats
             updater.step()
+            explore.random_eps = cfg.random_eps_at(frames + batch.numel() + guided)  # for the next batch
             sync_policy_weights(collector, ac.exploration_policy, collect_policy)
             timings["update"] += time.perf_counter() - t0
             frames += batch.numel() + guided
