@@ -44,8 +44,9 @@ class DDPGConfig:
         random_eps_final: Anneal the share of random actions linearly from ``random_eps`` at step 0 to
             this value at ``random_eps_frames`` online env steps, constant after (``None``: constant
             ``random_eps``). A random action also randomises the gripper, so a high share drops what the
-            policy holds: the scripted Fetch Pick & Place teacher with ``noise_sigma=0.2`` solves 0.97 of
-            its goals in the air with ``random_eps=0``, 0.25 with 0.1 and 0.07 with 0.3.
+            policy holds: the scripted Fetch Pick & Place teacher with ``noise_sigma=0.2`` solves 0.93 of
+            its goals in the air with ``random_eps=0``, 0.31 with 0.1 and 0.02 with 0.3
+            (``benchmarks/teacher_exploration.py``).
         random_eps_frames: Online env steps of that annealing (needs ``random_eps_final``).
         eval_every: Env steps between evaluations.
         eval_episodes: Fixed evaluation episodes (seeds ``eval_seed ...``).
