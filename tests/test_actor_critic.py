@@ -96,6 +96,43 @@ def test_random_eps_can_change_and_travels_with_the_weights():
     assert copy.exploration_policy.module[-1].random_eps == pytest.approx(0.05)
 
 
+def test_random_repeat_holds_each_random_action_within_an_episode():
+    """``repeat=3``: random actions come in runs of 3 steps of one env, a new episode (step_count 0) ends a run."""
+    torch.manual_seed(0)
+    explore = GaussianEpsilonRandomModule(sigma=0.0, random_eps=0.2, repeat=3)
+    n, steps = 400, 30
+    taken = []
+    for t in range(steps):
+        td = TensorDict({"action": torch.zeros(n, 2), "step_count": torch.full((n, 1), t % 10)}, [n])
+        taken.append(explore(td)["action"])
+    taken = torch.stack(taken, 1)  # [env, step, action]
+    rand = (taken != 0).any(-1)
+    share = rand.float().mean().item()
+    assert abs(share - 0.2 * 3 / (1 + 0.2 * 2)) < 0.03  # the share of random steps the docstring states
+    for env in range(40):
+        t = 0
+        while t < steps:
+            if rand[env, t]:
+                run = 1
+                while t + run < steps and run < 3 and (t + run) % 10 and torch.equal(taken[env, t + run], taken[env, t]):
+                    run += 1
+                assert run == 3 or (t + run) % 10 == 0 or t + run == steps  # cut only by an episode's end
+                t += run
+            else:
+                t += 1
+    with pytest.raises(ValueError, match="repeat must be an int >= 1"):
+        GaussianEpsilonRandomModule(repeat=0)
+    one = GaussianEpsilonRandomModule(sigma=0.0, random_eps=0.3)  # repeat=1 draws as before: same stream
+    torch.manual_seed(1)
+    a = one(TensorDict({"action": torch.zeros(n, 2)}, [n]))["action"]
+    torch.manual_seed(1)
+    base = torch.zeros(n, 2)
+    torch.randn_like(base)  # the Gaussian draw (sigma 0)
+    uniform = torch.empty_like(base).uniform_(-1, 1)
+    pick = torch.rand(n, 1) < 0.3
+    assert torch.equal(a, torch.where(pick, uniform, base))
+
+
 def test_exploration_policy_runs():
     ac = make_ddpg_actor_critic(6, 3, 2, hidden=(8,))
     with set_exploration_type(ExplorationType.RANDOM):

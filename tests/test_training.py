@@ -291,6 +291,20 @@ def test_random_eps_schedule_reaches_the_collector(tmp_path, monkeypatch, collec
         DDPGConfig.from_dict({**cfg, "random_eps_final": 1.5})
 
 
+def test_random_repeat_trains_and_resumes_exactly(tmp_path):
+    """``random_repeat=4``: the run trains, and a run resumed from its mid checkpoint ends with the same weights."""
+    cfg = {**TINY, "total_frames": 300, "checkpoint_every": 100, "eval_every": 1000, "eval_episodes": 1,
+           "random_eps": 0.1, "random_repeat": 4}
+    full = train_ddpg(cfg, tmp_path / "full", progress=False)
+    train_ddpg({**cfg, "total_frames": 150}, tmp_path / "part", progress=False)
+    resumed = train_ddpg(cfg, tmp_path / "part", progress=False, extend=True)
+    assert full.frames == resumed.frames == 300
+    for a, b in zip(full.actor.parameters(), resumed.actor.parameters(), strict=True):
+        assert torch.equal(a, b)
+    with pytest.raises(ValueError, match="random_repeat must be >= 1"):
+        DDPGConfig.from_dict({**cfg, "random_repeat": 0})
+
+
 def test_policy_delay_steps_the_actor_on_every_kth_update(tmp_path):
     """``policy_delay=3`` with 4 updates per cycle: the actor steps on updates 0 and 3 of each cycle."""
     cfg = {**TINY, "total_frames": 200, "checkpoint_every": 0, "eval_every": 1000, "eval_episodes": 1}

@@ -160,6 +160,12 @@ class GaussianEpsilonRandomModule(TensorDictModuleBase):
     ``set_exploration_type(ExplorationType.DETERMINISTIC)`` (evaluation, TorchRL losses) it passes
     the action through.
 
+    With ``repeat > 1`` a random action is held for ``repeat`` steps of its env (temporally extended
+    ε-greedy, as in Dabney et al.'s εz-greedy with a fixed duration): ``random_eps`` is then the
+    probability that a step *starts* a random action, so about ``random_eps * repeat / (1 + random_eps *
+    (repeat - 1))`` of the steps are random. A held action ends early where the input's ``step_count`` is
+    0 (a new episode); without a ``step_count`` it runs on across calls.
+
     ``random_eps`` can be changed between batches (an exploration schedule); it is kept in a buffer, so
     :func:`tbc.collectors.sync_policy_weights` carries a new value to collector worker processes with
     the weights.
@@ -170,9 +176,11 @@ class GaussianEpsilonRandomModule(TensorDictModuleBase):
         low: Lower action bound. Defaults to -1.
         high: Upper action bound. Defaults to 1.
         action_key: Key of the action. Defaults to ``"action"``.
+        repeat: Steps each random action is held. Defaults to 1 (a fresh draw per step).
 
     Raises:
-        ValueError: If ``sigma < 0``, ``random_eps`` is not in ``[0, 1]`` or ``low >= high``.
+        ValueError: If ``sigma < 0``, ``random_eps`` is not in ``[0, 1]``, ``low >= high`` or ``repeat``
+            is not an int >= 1.
 
     Example:
         >>> import torch
@@ -197,7 +205,10 @@ class GaussianEpsilonRandomModule(TensorDictModuleBase):
         high: float = 1.0,
         *,
         action_key: NestedKey = "action",
+        repeat: int = 1,
     ) -> None:
+        if isinstance(repeat, bool) or not isinstance(repeat, int) or repeat < 1:
+            raise ValueError(f"repeat must be an int >= 1, got {repeat!r}")
         if not float(sigma) >= 0:
             raise ValueError(f"sigma must be >= 0, got {sigma!r}")
         if not 0.0 <= float(random_eps) <= 1.0:
@@ -212,6 +223,9 @@ class GaussianEpsilonRandomModule(TensorDictModuleBase):
         self.register_buffer("_random_eps", torch.tensor(float(random_eps)))
         self.low = float(low)
         self.high = float(high)
+        self.repeat = repeat
+        self._held: torch.Tensor | None = None  # per row: the random action being held, steps it has left
+        self._left: torch.Tensor | None = None
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         expl = exploration_type()
@@ -221,8 +235,26 @@ class GaussianEpsilonRandomModule(TensorDictModuleBase):
         noisy = (action + self.sigma * torch.randn_like(action)).clamp(self.low, self.high)
         uniform = torch.empty_like(action).uniform_(self.low, self.high)
         pick = torch.rand(action.shape[:-1] + (1,), device=action.device) < self._random_eps.to(action.device)
+        if self.repeat > 1:
+            pick = self._hold(tensordict, action, uniform, pick)
+            uniform = self._held
         tensordict.set(self.action_key, torch.where(pick, uniform, noisy))
         return tensordict
+
+    def _hold(self, tensordict: TensorDictBase, action: torch.Tensor, uniform: torch.Tensor,
+              pick: torch.Tensor) -> torch.Tensor:
+        """Update the held random actions; return the rows (``[..., 1]``) that act randomly this step."""
+        if self._left is None or self._left.shape != pick.shape or self._left.device != action.device:
+            self._left = torch.zeros(pick.shape, dtype=torch.long, device=action.device)
+            self._held = torch.zeros_like(action)
+        step = tensordict.get("step_count", None)
+        if step is not None:  # a new episode ends whatever its env was holding
+            self._left = torch.where(step.reshape(pick.shape) == 0, 0, self._left)
+        holding = self._left > 0
+        start = pick & ~holding
+        self._held = torch.where(start, uniform, self._held)
+        self._left = torch.where(start, self.repeat - 1, torch.where(holding, self._left - 1, self._left))
+        return start | holding
 
     @property
     def random_eps(self) -> float:
@@ -236,7 +268,8 @@ class GaussianEpsilonRandomModule(TensorDictModuleBase):
         self._random_eps.fill_(float(value))
 
     def extra_repr(self) -> str:
-        return f"sigma={self.sigma}, random_eps={self.random_eps}, low={self.low}, high={self.high}"
+        return (f"sigma={self.sigma}, random_eps={self.random_eps}, low={self.low}, high={self.high}, "
+                f"repeat={self.repeat}")
 
 
 @dataclass
@@ -297,6 +330,7 @@ def make_ddpg_actor_critic(
     norm_eps: float = 1e-2,
     noise_sigma: float = 0.2,
     random_eps: float = 0.3,
+    random_repeat: int = 1,
     obs_key: NestedKey = "observation",
     goal_key: NestedKey = "desired_goal",
     action_key: NestedKey = "action",
@@ -319,6 +353,8 @@ def make_ddpg_actor_critic(
         norm_eps: Lower bound of the normalisers' std. Defaults to 0.01.
         noise_sigma: Gaussian exploration noise. Defaults to 0.2.
         random_eps: Probability of a uniform random action during exploration. Defaults to 0.3.
+        random_repeat: Steps each random action is held (:class:`GaussianEpsilonRandomModule`'s
+            ``repeat``). Defaults to 1.
         obs_key: Observation key. Defaults to ``"observation"``.
         goal_key: Desired-goal key. Defaults to ``"desired_goal"``.
         action_key: Action key. Defaults to ``"action"``.
@@ -356,7 +392,7 @@ def make_ddpg_actor_critic(
     spec = Bounded(-torch.ones(action_dim), torch.ones(action_dim), (action_dim,))
     actor = Actor(actor_net, in_keys=[obs_key, goal_key], out_keys=[action_key], spec=spec)
     critic = ValueOperator(critic_net, in_keys=[obs_key, goal_key, action_key], out_keys=["state_action_value"])
-    explore = GaussianEpsilonRandomModule(noise_sigma, random_eps, action_key=action_key)
+    explore = GaussianEpsilonRandomModule(noise_sigma, random_eps, action_key=action_key, repeat=random_repeat)
     return DDPGActorCritic(
         actor=actor,
         critic=critic,

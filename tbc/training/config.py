@@ -48,6 +48,8 @@ class DDPGConfig:
             its goals in the air with ``random_eps=0``, 0.31 with 0.1 and 0.02 with 0.3
             (``benchmarks/teacher_exploration.py``).
         random_eps_frames: Online env steps of that annealing (needs ``random_eps_final``).
+        random_repeat: Steps each random action is held (temporally extended exploration; ``random_eps``
+            is then the probability that a step starts one). 1: a fresh draw per step (HER baselines).
         eval_every: Env steps between evaluations.
         eval_episodes: Fixed evaluation episodes (seeds ``eval_seed ...``).
         eval_seed: First evaluation seed (disjoint from training seeds).
@@ -143,6 +145,7 @@ class DDPGConfig:
     random_eps: float = 0.3
     random_eps_final: float | None = None
     random_eps_frames: int = 0
+    random_repeat: int = 1
     eval_every: int = 10_000
     eval_episodes: int = 100
     eval_seed: int = 1_000_000
@@ -214,7 +217,7 @@ class DDPGConfig:
             if getattr(self, name) < 0:
                 raise ValueError(f"DDPGConfig.{name} must be >= 0, got {getattr(self, name)!r}")
         positive = ("total_frames", "episodes_per_cycle", "updates_per_cycle", "batch_size", "buffer_size",
-                    "eval_every", "eval_episodes", "bc_steps", "n_steps", "policy_delay")
+                    "eval_every", "eval_episodes", "bc_steps", "n_steps", "policy_delay", "random_repeat")
         for name in positive:
             if getattr(self, name) < 1:
                 raise ValueError(f"DDPGConfig.{name} must be >= 1, got {getattr(self, name)!r}")

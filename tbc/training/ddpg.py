@@ -107,7 +107,8 @@ def _build(cfg: DDPGConfig, env, device: torch.device | None = None):
                          f"{cfg.env_id}'s goal {goal_dim} components")
     ac = make_ddpg_actor_critic(obs_dim, goal_dim, act_dim, hidden=cfg.hidden,
                                 critic_layer_norm=cfg.critic_layer_norm,
-                                noise_sigma=cfg.noise_sigma, random_eps=cfg.random_eps)
+                                noise_sigma=cfg.noise_sigma, random_eps=cfg.random_eps,
+                                random_repeat=cfg.random_repeat)
     device = torch.device("cpu") if device is None else device
     ac.actor.to(device)  # the learner's networks (and their shared normalisers) live on the learner device
     ac.critic.to(device)
