@@ -14,7 +14,8 @@ Part ``train``: :func:`tbc.training.train_ddpg` on ``tbc/FetchPush-v0`` for ``--
 for each ``--policy-delays`` value (TD3's delayed actor update; the update part also times the critic-only
 update it uses) and each ``--hiddens`` network size (both parts) with ``collector="single"``
 (collection and updates take turns on one core) and ``collector="multiasync"``
-(one worker process collects the next cycle while the learner updates: two cores). Reported: minutes per
+(one worker process collects the next cycle while the learner updates: two cores); ``--recipes`` adds each
+named recipe of :mod:`tbc.training.recipes` on its own env (its networks, replay and Adam). Reported: minutes per
 100 k env steps (collection + updates, evaluation excluded) and the share of the learner's time spent
 waiting for data.
 
@@ -22,7 +23,7 @@ Usage::
 
     python benchmarks/update_cost.py [--frames 20000] [--parts update floor train] [--name update_cost]
         [--fused-adam] [--collectors single multiasync] [--policy-delays 1 2] [--learner-threads 1]
-        [--hiddens 256,256,256 256,256]
+        [--hiddens 256,256,256 256,256] [--recipes fetch_push]
 
 Writes ``benchmarks/results/<name>.json``. Run it on an otherwise idle machine (``floor`` compares within
 alternating rounds, so a loaded machine changes its times but less its ratio).
@@ -44,6 +45,7 @@ from _common import write_result  # noqa: E402
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
 import tbc  # noqa: E402
 from tbc.training.config import DDPGConfig  # noqa: E402
+from tbc.training.recipes import RECIPES  # noqa: E402
 
 _DEFAULT_HIDDEN = DDPGConfig("tbc/FetchPush-v0").hidden
 
@@ -73,6 +75,13 @@ def _hidden_suffix(hidden: tuple[int, ...]) -> str:
 def _suffix(hidden: tuple[int, ...], delay: int) -> str:
     """The metric-name suffix of a (network size, policy delay) setting of part ``train``."""
     return ("" if delay == 1 else f"/policy_delay{delay}") + _hidden_suffix(hidden)
+
+
+def _setting_suffix(hidden: tuple[int, ...] | None, recipe_name: str | None, delay: int) -> str:
+    """The metric-name suffix of a part-``train`` setting: ``/recipe_<name>`` for a recipe, else as above."""
+    if recipe_name is not None:
+        return ("" if delay == 1 else f"/policy_delay{delay}") + f"/recipe_{recipe_name}"
+    return _suffix(hidden, delay)
 
 
 def _parse_hidden(text: str) -> tuple[int, ...]:
@@ -194,20 +203,34 @@ def _floor_part(rounds: int, updates: int) -> dict[str, float]:
     return out
 
 
+def _train_config(frames: int, collector: str, delay: int, hidden: tuple[int, ...] | None, fused_adam: bool,
+                  recipe_name: str | None) -> DDPGConfig:
+    """The timed run's config: FetchPush with the defaults, or a named recipe (its env, networks and Adam)."""
+    common = dict(seed=0, total_frames=frames, eval_every=frames, eval_episodes=10, collector=collector,
+                  policy_delay=delay)
+    if recipe_name is not None:
+        from tbc.training.recipes import recipe
+
+        return recipe(recipe_name, **common)
+    return DDPGConfig("tbc/FetchPush-v0", fused_adam=fused_adam, hidden=hidden, **common)
+
+
 def _train_part(frames: int, fused_adam: bool = False, collectors: tuple[str, ...] = ("single", "multiasync"),
                 policy_delays: tuple[int, ...] = (1,), rounds: int = 1,
-                hiddens: tuple[tuple[int, ...], ...] = (_DEFAULT_HIDDEN,)) -> dict[str, float]:
-    """Each (hidden, delay, collector) run ``rounds`` times, rounds alternating over the settings; medians."""
-    from tbc.training import DDPGConfig, train_ddpg
+                hiddens: tuple[tuple[int, ...], ...] = (_DEFAULT_HIDDEN,),
+                recipes: tuple[str, ...] = ()) -> dict[str, float]:
+    """Each (hidden or recipe, delay, collector) run ``rounds`` times, rounds alternating over the settings."""
+    from tbc.training import train_ddpg
 
     samples: dict[str, list[float]] = {}
-    settings = [(hidden, delay) for hidden in hiddens for delay in policy_delays]
+    bases: list[tuple[tuple[int, ...] | None, str | None]] = (
+        [(hidden, None) for hidden in hiddens] + [(None, name) for name in recipes])
+    settings = [(base, delay) for base in bases for delay in policy_delays]
     for _ in range(rounds):
-        for hidden, delay in settings:
-            suffix = _suffix(hidden, delay)
+        for (hidden, recipe_name), delay in settings:
+            suffix = _setting_suffix(hidden, recipe_name, delay)
             for collector in collectors:
-                cfg = DDPGConfig("tbc/FetchPush-v0", seed=0, total_frames=frames, eval_every=frames, eval_episodes=10,
-                                 collector=collector, fused_adam=fused_adam, policy_delay=delay, hidden=hidden)
+                cfg = _train_config(frames, collector, delay, hidden, fused_adam, recipe_name)
                 with tempfile.TemporaryDirectory() as tmp:
                     t0 = time.perf_counter()
                     res = train_ddpg(cfg, tmp, progress=False)
@@ -218,8 +241,8 @@ def _train_part(frames: int, fused_adam: bool = False, collectors: tuple[str, ..
                 samples.setdefault(f"share_waiting_for_data/{collector}{suffix}", []).append(t["collect"] / work)
                 samples.setdefault(f"wall_s/{collector}{suffix}", []).append(wall)
     out = {k: round(statistics.median(v), 3 if k.startswith("share") else 2) for k, v in samples.items()}
-    for hidden, delay in settings:
-        suffix = _suffix(hidden, delay)
+    for (hidden, recipe_name), delay in settings:
+        suffix = _setting_suffix(hidden, recipe_name, delay)
         if {"single", "multiasync"} <= set(collectors):
             out[f"speedup_multiasync{suffix}"] = round(out[f"minutes_per_100k/single{suffix}"]
                                                        / out[f"minutes_per_100k/multiasync{suffix}"], 3)
@@ -242,20 +265,26 @@ def main() -> None:
                         help="part train: rounds over the settings (alternating), medians reported")
     parser.add_argument("--learner-threads", type=int, default=1,
                         help="torch threads of this (the learner's) process; collector workers keep one")
-    parser.add_argument("--hiddens", nargs="+", type=_parse_hidden, default=[_DEFAULT_HIDDEN],
+    parser.add_argument("--hiddens", nargs="+", type=_parse_hidden, default=None,
                         help="parts update and train: actor/critic hidden widths to time, e.g. 256,256,256 256,256")
+    parser.add_argument("--recipes", nargs="+", default=[], choices=sorted(RECIPES),
+                        help="part train: time these recipes of tbc.training.recipes (their env, networks, "
+                             "replay and Adam), after FetchPush with each --hiddens size (none by default "
+                             "when --recipes is given)")
     args = parser.parse_args()
+    if args.hiddens is None:
+        args.hiddens = [] if args.recipes else [_DEFAULT_HIDDEN]
     tbc.limit_threads(args.learner_threads)
     metrics: dict[str, float] = {"learner_threads": args.learner_threads}
     if "update" in args.parts:
-        metrics.update(_update_part(args.rounds, args.updates, tuple(args.hiddens)))
+        metrics.update(_update_part(args.rounds, args.updates, tuple(args.hiddens) or (_DEFAULT_HIDDEN,)))
         print(metrics)
     if "floor" in args.parts:
         metrics.update(_floor_part(args.rounds, args.updates))
         print(metrics)
     if "train" in args.parts:
         metrics.update(_train_part(args.frames, args.fused_adam, tuple(args.collectors), tuple(args.policy_delays),
-                                   args.train_rounds, tuple(args.hiddens)))
+                                   args.train_rounds, tuple(args.hiddens), tuple(args.recipes)))
     path = write_result(args.name, seeds=[0], metrics=metrics)
     for k, v in metrics.items():
         print(f"{k}: {v}")

@@ -8,7 +8,7 @@ they are, because the earlier results were measured with them.
 Example:
     >>> from tbc.training.recipes import RECIPES, recipe
     >>> sorted(RECIPES)
-    ['fetch_push', 'her_baselines', 'yumi_push']
+    ['fetch_pick_and_place', 'fetch_push', 'her_baselines', 'yumi_push']
     >>> cfg = recipe("fetch_push", seed=3, total_frames=200_000)
     >>> cfg.hidden, cfg.replay_priority, cfg.seed
     ((256, 256), 'goal_motion', 3)
@@ -60,6 +60,14 @@ RECIPES: dict[str, Recipe] = {
         "FetchPush median success at 200 k 0.96 (seeds 0-2) and 0.91 (seeds 3-5), 4 of 6 seeds at 0.9 "
         "within 200 k (BENCHMARKS.md, "
         "'FetchPush with goal-motion replay and smaller networks')"),
+    "fetch_pick_and_place": Recipe(
+        "tbc/FetchPickAndPlace-v0",
+        {"replay_priority": "goal_motion", "hidden": (256, 256), "fused_adam": True,
+         "random_eps": 0.08, "random_repeat": 5},
+        "FetchPickAndPlace steps to 0.9: 380 k / 400 k / 460 k / 500 k on seeds 0-3, against 520 k / not "
+        "within 600 k / not within 600 k for seeds 0-2 without held random actions (BENCHMARKS.md, "
+        "'FetchPickAndPlace with each random action held for 5 steps'); the FetchPush recipe plus random "
+        "actions held for 5 steps, which were slower on FetchPush"),
     "yumi_push": Recipe(
         "tbc/YumiConstrainedPush-v0", {"polyak": 0.8, "fused_adam": True},
         "YumiConstrainedPush median steps to 0.9 120 k, seeds 0-2 (BENCHMARKS.md, 'Faster target "
@@ -81,7 +89,7 @@ def recipe(name: str, **overrides: Any) -> DDPGConfig:
         >>> recipe("fetch_pull")
         Traceback (most recent call last):
         ...
-        ValueError: unknown recipe 'fetch_pull'; known: ['fetch_push', 'her_baselines', 'yumi_push']
+        ValueError: unknown recipe 'fetch_pull'; known: ['fetch_pick_and_place', 'fetch_push', 'her_baselines', 'yumi_push']
     """
     if name not in RECIPES:
         raise ValueError(f"unknown recipe {name!r}; known: {sorted(RECIPES)}")
