@@ -64,7 +64,7 @@ RECIPES: dict[str, Recipe] = {
         "tbc/FetchPickAndPlace-v0",
         {"replay_priority": "goal_motion", "hidden": (256, 256), "fused_adam": True,
          "random_eps": 0.08, "random_repeat": 5},
-        "FetchPickAndPlace steps to 0.9: 380 k / 400 k / 460 k / 500 k on seeds 0-3, against 520 k / not "
+        "FetchPickAndPlace steps to 0.9: 380 k / 400 k / 460 k / 500 k / 420 k on seeds 0-4, against 520 k / not "
         "within 600 k / not within 600 k for seeds 0-2 without held random actions (BENCHMARKS.md, "
         "'FetchPickAndPlace with each random action held for 5 steps'); the FetchPush recipe plus random "
         "actions held for 5 steps, which were slower on FetchPush"),
