@@ -45,7 +45,7 @@ from _common import write_result  # noqa: E402
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
 import tbc  # noqa: E402
 from tbc.training.config import DDPGConfig  # noqa: E402
-from tbc.training.recipes import RECIPES  # noqa: E402
+from tbc.training.recipes import RECIPES, recipe  # noqa: E402
 
 _DEFAULT_HIDDEN = DDPGConfig("tbc/FetchPush-v0").hidden
 
@@ -209,8 +209,6 @@ def _train_config(frames: int, collector: str, delay: int, hidden: tuple[int, ..
     common = dict(seed=0, total_frames=frames, eval_every=frames, eval_episodes=10, collector=collector,
                   policy_delay=delay)
     if recipe_name is not None:
-        from tbc.training.recipes import recipe
-
         return recipe(recipe_name, **common)
     return DDPGConfig("tbc/FetchPush-v0", fused_adam=fused_adam, hidden=hidden, **common)
 
@@ -256,7 +254,7 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--updates", type=int, default=100)
     parser.add_argument("--name", default="update_cost", help="results/<name>.json")
-    parser.add_argument("--fused-adam", action="store_true", help="part train: DDPGConfig(fused_adam=True)")
+    parser.add_argument("--fused-adam", action="store_true", help="part train: DDPGConfig(fused_adam=True) (--recipes keep their own)")
     parser.add_argument("--collectors", nargs="+", default=["single", "multiasync"], choices=["single", "multiasync"],
                         help="part train: the collection backends to time")
     parser.add_argument("--policy-delays", nargs="+", type=int, default=[1],
