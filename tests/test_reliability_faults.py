@@ -53,12 +53,18 @@ def _same_buffer(a: dict, b: dict) -> bool:
     return rows and _same(rest(a), rest(b))
 
 
-def _kill_when(proc: subprocess.Popen, ready, delay: float, timeout: float = 180.0) -> None:
-    """SIGKILL ``proc`` ``delay`` seconds after ``ready()`` first holds."""
+def _kill_when(proc: subprocess.Popen, ready, delay: float, timeout: float = 180.0, enough=None) -> None:
+    """SIGKILL ``proc`` ``delay`` seconds after ``ready()`` first holds, or earlier once ``enough()`` holds.
+
+    ``enough`` guards against a child that runs much faster than the in-process reference the delay was
+    scaled by (a loaded machine during the reference): it stops the wait before the run can finish.
+    """
     deadline = time.time() + timeout
     while time.time() < deadline and not ready() and proc.poll() is None:
         time.sleep(0.02)
-    time.sleep(delay)
+    until = time.time() + delay
+    while time.time() < until and proc.poll() is None and not (enough is not None and enough()):
+        time.sleep(0.02)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
 
@@ -184,7 +190,8 @@ def test_shared_space_killed_at_random_point_resumes_bit_identical(tmp_path):
     ref = train_shared_space(eps_a, eps_b, _ae_cfg(), progress=False)
     per_cycle = float(np.median([h["cycle_seconds"] for h in ref.history]))
     delay = random.Random(20).uniform(0.0, 2.5) * per_cycle  # somewhere in cycles 1 .. 3
-    _kill_when(_spawn(script), ckpt.exists, delay)
+    _kill_when(_spawn(script), ckpt.exists, delay,
+               enough=lambda: torch.load(ckpt, weights_only=True)["body"]["cycles_done"] >= 3)
     done = torch.load(ckpt, weights_only=True)["body"]["cycles_done"]
     assert 1 <= done < 5, f"killed after {done} cycles: nothing to resume"
     resumed = train_shared_space(eps_a, eps_b, _ae_cfg(), checkpoint_path=ckpt, progress=False)
