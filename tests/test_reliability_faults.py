@@ -65,7 +65,8 @@ def _kill_when(proc: subprocess.Popen, ready, delay: float, timeout: float = 180
     until = time.time() + delay
     while time.time() < until and proc.poll() is None and not (enough is not None and enough()):
         time.sleep(0.02)
-    os.kill(proc.pid, signal.SIGKILL)
+    if proc.poll() is None:  # a child that already ended (and was reaped by poll) has no pid left to signal
+        proc.send_signal(signal.SIGKILL)
     proc.wait()
 
 
