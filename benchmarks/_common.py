@@ -14,9 +14,24 @@ from typing import Any
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
+def _cpu() -> str:
+    """The CPU's model name with its family and model numbers (Linux), or ``platform.processor()``."""
+    try:
+        first = Path("/proc/cpuinfo").read_text().split("\n\n")[0]
+    except OSError:
+        return platform.processor() or "unknown CPU"
+    fields = dict(line.split(":", 1) for line in first.splitlines() if ":" in line)
+    fields = {k.strip(): v.strip() for k, v in fields.items()}
+    name = fields.get("model name", platform.processor() or "unknown CPU")
+    if "cpu family" in fields and "model" in fields:  # "AMD EPYC" alone does not say which generation
+        name += f", family {fields['cpu family']} model {fields['model']}"
+    return name
+
+
 def machine() -> str:
-    """One line describing this machine."""
-    return f"{platform.node()} {platform.machine()} {os.cpu_count()} cores, Python {platform.python_version()}"
+    """One line describing this machine (host, architecture, cores, CPU model, Python)."""
+    return (f"{platform.node()} {platform.machine()} {os.cpu_count()} cores ({_cpu()}), "
+            f"Python {platform.python_version()}")
 
 
 def write_result(name: str, *, seeds: list[int], metrics: dict[str, float], curves: dict[str, list] | None = None,

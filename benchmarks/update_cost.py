@@ -239,6 +239,10 @@ def _train_part(frames: int, fused_adam: bool = False, collectors: tuple[str, ..
                 samples.setdefault(f"share_waiting_for_data/{collector}{suffix}", []).append(t["collect"] / work)
                 samples.setdefault(f"wall_s/{collector}{suffix}", []).append(wall)
     out = {k: round(statistics.median(v), 3 if k.startswith("share") else 2) for k, v in samples.items()}
+    if rounds > 1:  # the spread between rounds beside each median: this machine's noise
+        for k, v in samples.items():
+            if k.startswith("minutes_per_100k/"):
+                out[f"min_{k}"], out[f"max_{k}"] = round(min(v), 2), round(max(v), 2)
     for (hidden, recipe_name), delay in settings:
         suffix = _setting_suffix(hidden, recipe_name, delay)
         if {"single", "multiasync"} <= set(collectors):
@@ -260,7 +264,8 @@ def main() -> None:
     parser.add_argument("--policy-delays", nargs="+", type=int, default=[1],
                         help="part train: DDPGConfig.policy_delay values, each timed with every collector")
     parser.add_argument("--train-rounds", type=int, default=1,
-                        help="part train: rounds over the settings (alternating), medians reported")
+                        help="part train: rounds over the settings (alternating), medians reported, "
+                             "and each minutes figure's min_ / max_ over the rounds")
     parser.add_argument("--learner-threads", type=int, default=1,
                         help="torch threads of this (the learner's) process; collector workers keep one")
     parser.add_argument("--hiddens", nargs="+", type=_parse_hidden, default=None,
