@@ -75,6 +75,54 @@ def test_yumi_tracker_squeezes_decoded_grasps():
         build_translator("tbc/FetchPickAndPlace-v0", "tbc/FetchPickAndPlaceSphere-v0", ae, squeeze_below=0.08)
 
 
+def test_tracker_feedforward_adds_the_targets_step():
+    """feedforward x (the target's last step) / pos_scale is added to the proportional command."""
+    step = torch.tensor([[0.004, -0.002, 0.001]])
+    yumi = TensorDict({"observation": torch.zeros(1, 33), "target_grasp_centre": torch.tensor([[0.01, 0.0, 0.0]]),
+                       "target_left": torch.tensor([[0.0, 0.06, 0.0]]), "target_right": torch.zeros(1, 3),
+                       "target_grasp_centre_step": step}, [1])
+    fetch = TensorDict({"observation": torch.zeros(1, 25), "target_grip": torch.tensor([[0.01, 0.0, 0.0]]),
+                        "target_fingers": torch.zeros(1, 2), "target_grip_step": step}, [1])
+    for cls, td, cols in ((YumiConstrainedTracker, yumi, slice(1, 4)), (FetchTracker, fetch, slice(0, 3))):
+        plain = cls(gain=0.5)(td.clone())["action"][0, cols]
+        fed = cls(gain=0.5, feedforward=2.0)(td.clone())["action"][0, cols]
+        torch.testing.assert_close(fed - plain, 2.0 * step[0] / 0.05)
+        assert cls(feedforward=1.0).in_keys[-1] == f"{cls.position_key}_step"
+        assert cls.position_key + "_step" not in cls().in_keys
+        with pytest.raises(KeyError, match="_step"):
+            cls(feedforward=1.0)(td.exclude(f"{cls.position_key}_step"))
+        for bad in (-0.5, True, "1"):
+            with pytest.raises(ValueError, match="feedforward"):
+                cls(feedforward=bad)
+
+
+def test_translator_gives_the_tracker_its_targets_step():
+    """With feedforward the tracker sees its target's change since the last step: 0 first and while held."""
+    torch.manual_seed(0)
+    ae = PairedAutoencoder(28, 36)
+    ae.fit_scalers(torch.randn(64, 28), torch.randn(64, 36))
+    tr = build_translator("tbc/FetchPush-v0", "tbc/YumiConstrainedPush-v0", ae, hold=True, feedforward=1.0)
+    assert tr.tracker.feedforward == 1.0
+    seen, tracker = [], tr.tracker
+
+    class Logging:
+        feedforward, position_key, step_key = tracker.feedforward, tracker.position_key, tracker.step_key
+
+        def __call__(self, td):
+            seen.append((tr.teacher.phase(0), td.get("target_grasp_centre").clone(),
+                         td.get("target_grasp_centre_step").clone()))
+            return tracker(td)
+
+    tr.tracker = Logging()
+    tr.run(seed=0)
+    assert torch.equal(seen[0][2], torch.zeros(1, 3))
+    for i in range(1, len(seen)):
+        torch.testing.assert_close(seen[i][2], seen[i][1] - seen[i - 1][1])
+        if seen[i][0] == "hold" and seen[i - 1][0] == "hold":
+            assert torch.equal(seen[i][2], torch.zeros(1, 3))
+    assert any(s[2].abs().sum() > 0 for s in seen) and any(s[0] == "hold" for s in seen)
+
+
 def test_object_anchored_translation_aims_at_the_teachers_object():
     """With anchor=True the grasp-point target is the teacher's real object minus the decoded offset."""
     from tbc.controllers.tracking import object_anchor_parts

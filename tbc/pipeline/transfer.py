@@ -47,7 +47,9 @@ class Translator:
         teacher: Its scripted teacher (:func:`tbc.teachers.make_teacher`).
         student_env: Student gymnasium env.
         cross_decode: A :class:`~tbc.transforms.CrossDecode` (teacher -> student) with the tracker's parts.
-        tracker: A tracking controller (:mod:`tbc.controllers.tracking`).
+        tracker: A tracking controller (:mod:`tbc.controllers.tracking`); one with ``feedforward > 0`` also
+            gets its position target's change since the previous step (``<position_key>_step``, zero on
+            the first step; after anchoring and holding, so a held target does not move).
         anchor: ``None`` (the thesis: track the decoded positions as they are) or ``(rel_key, position_keys)``
             for **object-anchored** translation: the decoded grasp point is replaced by the teacher's real
             object position (table frame, so the same in both scenes) minus the decoded ``object - grasp``
@@ -143,6 +145,7 @@ class Translator:
         has_phases = hasattr(self.teacher, "phase") and bool(getattr(self.teacher, "phases", ()))
         held: dict[str, torch.Tensor] | None = None  # targets kept while the teacher holds
         previous: dict[str, torch.Tensor] | None = None
+        last_target: torch.Tensor | None = None  # the tracker's position target of the last step
         while not s_done:
             # the teacher moves first; the student tracks the translation of the state it reached
             residual = None
@@ -179,6 +182,12 @@ class Translator:
                 else:
                     held = None
                 previous = {k: td_s.get(k).clone() for k in keys}
+            if getattr(self.tracker, "feedforward", 0.0):
+                # the target's change since the last step, for the tracker's velocity feed-forward
+                key = self.tracker.position_key
+                target = td_s.get(key).clone()
+                td_s.set(self.tracker.step_key, torch.zeros_like(target) if last_target is None else target - last_target)
+                last_target = target
             action = self.tracker(td_s)["action"][0].numpy().astype(np.float32)
             next_obs, reward, s_term, s_trunc, info = s_env.step(action)
             closest = min(closest, float(np.linalg.norm(robot.grip_pos(s_env.unwrapped.data) - next_obs["achieved_goal"])))
@@ -241,7 +250,7 @@ def _to_transitions(rows: list) -> TensorDict:
 def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: float | None = None,
                      anchor: bool = False, hold: bool = False, squeeze_below: float | None = None,
                      parked_at_start: bool = False, press_dwell: int = 0, press_lift: float = 0.0,
-                     blocked_phases: tuple[str, ...] = ()) -> Translator:
+                     blocked_phases: tuple[str, ...] = (), feedforward: float = 0.0) -> Translator:
     """A :class:`Translator` for two env ids and a trained paired autoencoder (teacher = robot a).
 
     ``gain`` overrides the tracking controller's default gain; ``anchor=True`` makes the translation
@@ -253,7 +262,9 @@ def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: floa
     pressing the button that many steps after its object appeared and ``press_lift`` makes it lift off the
     button that high before the Pick & Place (see :class:`~tbc.teachers.ScriptedTeacher`);
     ``blocked_phases`` (e.g. ``("press",)``) adds the blocked part of the teacher's command to the student's
-    position targets in those phases (``blocked`` of :class:`Translator`).
+    position targets in those phases (``blocked`` of :class:`Translator`); ``feedforward`` adds that
+    many times the position target's last step to the tracker's command (velocity feed-forward, see
+    :class:`~tbc.controllers.tracking.YumiConstrainedTracker`; 0: the thesis' P-controller).
 
     Example:
         >>> import torch
@@ -290,6 +301,8 @@ def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: floa
         anchor_spec = ("target_object_rel", position_keys)
     decode = CrossDecode(model, parts=parts)
     kwargs: dict[str, Any] = {} if gain is None else {"gain": gain}
+    if feedforward:
+        kwargs["feedforward"] = feedforward
     if squeeze_below is not None:
         if robot != "YumiConstrained":
             raise ValueError(f"squeeze_below is an option of the YumiConstrained tracker, not of {robot!r}")
