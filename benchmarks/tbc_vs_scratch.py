@@ -46,7 +46,8 @@ def _task_root(teacher: str, student: str, task: str) -> Path:
 
 def _translator(teacher: str, student: str, task: str, model_path, translation: dict):
     """The translator of the demos and the guided episodes: ``translation`` holds ``anchor``, ``hold``,
-    ``squeeze_below`` and ``teacher_task`` (the teacher's own task, default ``task``)."""
+    ``squeeze_below``, ``teacher_task`` (the teacher's own task, default ``task``) and, where set, the press
+    options, ``feedforward`` and ``gain``."""
     from tbc.models import PairedAutoencoder
     from tbc.pipeline import build_translator
 
@@ -315,6 +316,10 @@ def main() -> None:
                              "fingers, its Pick & Place env carries the box to the same table goal)")
     parser.add_argument("--hold", action="store_true",
                         help="the student keeps its targets while the teacher holds (tbc.pipeline.Translator)")
+    parser.add_argument("--gain", type=float, default=None,
+                        help="tracking gain of the demos' translation (default: the tracker's)")
+    parser.add_argument("--feedforward", type=float, default=0.0,
+                        help="tracker velocity feed-forward of the demos' translation (tbc.controllers.tracking)")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
     parser.add_argument("--frames", type=int, default=150_000, help="TBC online frames (scratch gets + demo steps)")
     parser.add_argument("--scratch-frames", type=int, default=None,
@@ -357,6 +362,10 @@ def main() -> None:
             # only where used: the records of older runs stay as they were
             translation.update(parked_at_start=args.parked_at_start, press_dwell=args.press_dwell,
                                press_lift=args.press_lift, blocked_phases=list(args.blocked_phases))
+        if args.feedforward:
+            translation["feedforward"] = args.feedforward
+        if args.gain is not None:
+            translation["gain"] = args.gain
         for task in args.tasks if "tbc" in args.kinds else []:
             if not args.demo_set.startswith("demos"):
                 parser.error(f"--demo-set must start with 'demos', got {args.demo_set!r}")

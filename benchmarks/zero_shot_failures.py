@@ -55,6 +55,9 @@ def main() -> None:
     parser.add_argument("--anchor", action="store_true")
     parser.add_argument("--hold", action="store_true")
     parser.add_argument("--squeeze-below", type=float, default=None, help="YuMi tracker: command a firm grasp whenever the decoded gap is below this (m); off by default")
+    parser.add_argument("--gain", type=float, default=None, help="tracking gain (default: the tracker's)")
+    parser.add_argument("--feedforward", type=float, default=0.0,
+                        help="tracker velocity feed-forward (tbc.controllers.tracking; 0: the thesis' P-controller)")
     parser.add_argument("--name", default="zero_shot_failures")
     args = parser.parse_args()
     if args.episodes < 1:
@@ -68,7 +71,8 @@ def main() -> None:
     except (FileNotFoundError, ValueError) as err:
         parser.error(f"--model: {err}")
     tr = build_translator(f"tbc/{args.teacher}{args.task}-v0", f"tbc/{args.student}{args.task}-v0", model,
-                          anchor=args.anchor, hold=args.hold, squeeze_below=args.squeeze_below)
+                          anchor=args.anchor, hold=args.hold, squeeze_below=args.squeeze_below, gain=args.gain,
+                          feedforward=args.feedforward)
     threshold = float(tr.student_env.unwrapped.distance_threshold)
     seeds = range(args.eval_seed, args.eval_seed + args.episodes)
     counts = sort_failures([tr.run(s) for s in seeds], threshold)
@@ -78,7 +82,7 @@ def main() -> None:
     print(metrics, flush=True)
     write_result(args.name, seeds=[args.eval_seed], metrics=metrics,
                  extra={"model": str(args.model), "anchor": args.anchor, "hold": args.hold, "squeeze_below": args.squeeze_below,
-                        "episodes": args.episodes, "threshold": threshold})
+                        "gain": args.gain, "feedforward": args.feedforward, "episodes": args.episodes, "threshold": threshold})
 
 
 if __name__ == "__main__":
