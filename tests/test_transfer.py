@@ -253,3 +253,31 @@ def test_blocked_validation():
     with pytest.raises(ValueError, match="Cartesian displacements"):
         build_translator("tbc/YumiConstrainedPickAndPlaceButton-v0", "tbc/YumiConstrainedPickAndPlaceButton-v0", ae_y,
                          blocked_phases=("press",))
+
+
+def test_teacher_path_oracle_targets_the_teachers_grip_point(monkeypatch):
+    """benchmarks/zero_shot_oracle.py: the target is the teacher's grip point in the student's frame, at the gap."""
+    from pathlib import Path
+
+    import gymnasium as gym
+
+    monkeypatch.syspath_prepend(str(Path(__file__).resolve().parent.parent / "benchmarks"))
+    from zero_shot_oracle import TeacherPathOracle
+
+    from tbc.pipeline import Translator
+    from tbc.teachers import make_teacher
+
+    te, se = gym.make("tbc/FetchPush-v0"), gym.make("tbc/YumiConstrainedPush-v0")
+    oracle = TeacherPathOracle(te, se, gap=0.07)
+    spec = se.unwrapped.task.sample_spec(np.random.default_rng(5), se.unwrapped.robot)
+    obs, _ = te.reset(seed=5, options={"task": spec})
+    for _ in range(3):
+        obs, *_ = te.step(te.action_space.sample())
+    td = oracle(TensorDict({k: torch.as_tensor(v).unsqueeze(0) for k, v in obs.items()}, [1]))
+    t, s = te.unwrapped.robot, se.unwrapped.robot
+    want = s.to_world(t.to_table(t.grip_pos(te.unwrapped.data)))
+    np.testing.assert_allclose(td["target_grasp_centre"][0].numpy(), want, atol=1e-6)
+    assert (td["target_left"] - td["target_right"]).norm().item() == pytest.approx(0.07, abs=1e-6)
+    tr = Translator(te, make_teacher(te), se, oracle, YumiConstrainedTracker(feedforward=1.0))
+    ep = tr.run(seed=5)
+    assert ep.steps == 50 and 0.0 <= ep.min_grip_object_distance < 0.5
