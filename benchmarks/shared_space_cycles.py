@@ -53,6 +53,8 @@ def main() -> None:
     parser.add_argument("--gain", type=float, default=None, help="tracking gain (default: the tracker's)")
     parser.add_argument("--feedforward", type=float, default=0.0,
                         help="tracker velocity feed-forward (tbc.controllers.tracking; 0: the thesis' P-controller)")
+    parser.add_argument("--feedforward-source", choices=("target", "teacher"), default="target",
+                        help="what the feed-forward feeds: the target's change, or the teacher's grip displacement (tbc.pipeline.Translator)")
     parser.add_argument("--lambda-cross", type=float, default=0.0,
                         help="weight of the cross-reconstruction loss (SharedSpaceConfig.lambda_cross; 0: the thesis)")
     parser.add_argument("--test-all", action="store_true",
@@ -83,7 +85,8 @@ def main() -> None:
     def translator(task: str, model):
         return build_translator(f"tbc/{args.teacher}{task}-v0", f"tbc/{args.student}{task}-v0", model,
                                 anchor=args.anchor, hold=args.hold, squeeze_below=args.squeeze_below,
-                                gain=args.gain, feedforward=args.feedforward)
+                                gain=args.gain, feedforward=args.feedforward,
+                                feedforward_source=args.feedforward_source)
 
     def score(model) -> float:
         res = {task: translator(task, model).zero_shot(range(args.val_seed, args.val_seed + args.val_episodes))
@@ -128,7 +131,7 @@ def main() -> None:
                  extra={"twins": str(args.twins), "model": str(out), "episodes": args.episodes,
                         "val_episodes": args.val_episodes, "val_seed": args.val_seed, "anchor": args.anchor,
                         "hold": args.hold, "squeeze_below": args.squeeze_below, "realign": not args.no_realign,
-                        "gain": args.gain, "feedforward": args.feedforward,
+                        "gain": args.gain, "feedforward": args.feedforward, "feedforward_source": args.feedforward_source,
                         "teacher_kwargs": ds.meta["config"].get("teacher_kwargs", {}),
                         "shared_space": json.loads(json.dumps(cfg.__dict__, default=str))})
     _plot(cycles, per_cycle, ds, best, torch, RESULTS / f"{args.name}.png", [int(i) for i in res.val_episodes[:3]],

@@ -320,6 +320,8 @@ def main() -> None:
                         help="tracking gain of the demos' translation (default: the tracker's)")
     parser.add_argument("--feedforward", type=float, default=0.0,
                         help="tracker velocity feed-forward of the demos' translation (tbc.controllers.tracking)")
+    parser.add_argument("--feedforward-source", choices=("target", "teacher"), default="target",
+                        help="what the feed-forward feeds: the target's change, or the teacher's grip displacement (tbc.pipeline.Translator)")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
     parser.add_argument("--frames", type=int, default=150_000, help="TBC online frames (scratch gets + demo steps)")
     parser.add_argument("--scratch-frames", type=int, default=None,
@@ -364,6 +366,7 @@ def main() -> None:
                                press_lift=args.press_lift, blocked_phases=list(args.blocked_phases))
         if args.feedforward:
             translation["feedforward"] = args.feedforward
+            translation["feedforward_source"] = args.feedforward_source
         if args.gain is not None:
             translation["gain"] = args.gain
         for task in args.tasks if "tbc" in args.kinds else []:

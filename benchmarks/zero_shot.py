@@ -37,6 +37,8 @@ def main() -> None:
     parser.add_argument("--feedforward", type=float, default=0.0,
                         help="tracker velocity feed-forward: this many times the target's last step is added "
                              "to the command (0: the thesis' P-controller)")
+    parser.add_argument("--feedforward-source", choices=("target", "teacher"), default="target",
+                        help="what the feed-forward feeds: the target's change, or the teacher's grip displacement (tbc.pipeline.Translator)")
     parser.add_argument("--anchor", action="store_true",
                         help="object-anchored translation (decoded grasp point relative to the teacher's object)")
     parser.add_argument("--hold", action="store_true",
@@ -112,7 +114,7 @@ def main() -> None:
     for task in args.tasks:
         tr = build_translator(f"tbc/{args.teacher}{args.teacher_task or task}-v0", f"tbc/{args.student}{task}-v0", model, gain=args.gain,
                               anchor=args.anchor, hold=args.hold, squeeze_below=args.squeeze_below,
-                              feedforward=args.feedforward, **(press if task == "PickAndPlaceButton" else {}))
+                              feedforward=args.feedforward, feedforward_source=args.feedforward_source, **(press if task == "PickAndPlaceButton" else {}))
         zs = tr.zero_shot(range(args.eval_seed, args.eval_seed + args.episodes))
         key = task.lower() if args.teacher_task in (None, task) else f"{task.lower()}_by_{args.teacher_task.lower()}"
         metrics[f"{pair}/{key}/success_last"] = zs["success"]
@@ -121,7 +123,7 @@ def main() -> None:
         print(task, zs, flush=True)
     write_result(args.name, seeds=[args.seed], metrics=metrics,
                  extra={"twins": args.twins, "shared_space": json.loads(json.dumps(dataclasses.asdict(cfg), default=str)),
-                        "tracking_gain": tr.tracker.gain, "feedforward": args.feedforward, "teacher_kwargs": teacher_kwargs,
+                        "tracking_gain": tr.tracker.gain, "feedforward": args.feedforward, "feedforward_source": args.feedforward_source, "teacher_kwargs": teacher_kwargs,
                         "via_prob": args.via_prob, "via_body": args.via_body, "touch_prob": args.touch_prob, "model": str(model_path), "anchor": args.anchor,
                         "hold": args.hold, "squeeze_below": args.squeeze_below, "teacher_task": args.teacher_task,
                         "parked_at_start": args.parked_at_start, "press_dwell": args.press_dwell,

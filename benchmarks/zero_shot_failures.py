@@ -58,6 +58,8 @@ def main() -> None:
     parser.add_argument("--gain", type=float, default=None, help="tracking gain (default: the tracker's)")
     parser.add_argument("--feedforward", type=float, default=0.0,
                         help="tracker velocity feed-forward (tbc.controllers.tracking; 0: the thesis' P-controller)")
+    parser.add_argument("--feedforward-source", choices=("target", "teacher"), default="target",
+                        help="what the feed-forward feeds: the target's change, or the teacher's grip displacement (tbc.pipeline.Translator)")
     parser.add_argument("--name", default="zero_shot_failures")
     args = parser.parse_args()
     if args.episodes < 1:
@@ -72,7 +74,7 @@ def main() -> None:
         parser.error(f"--model: {err}")
     tr = build_translator(f"tbc/{args.teacher}{args.task}-v0", f"tbc/{args.student}{args.task}-v0", model,
                           anchor=args.anchor, hold=args.hold, squeeze_below=args.squeeze_below, gain=args.gain,
-                          feedforward=args.feedforward)
+                          feedforward=args.feedforward, feedforward_source=args.feedforward_source)
     threshold = float(tr.student_env.unwrapped.distance_threshold)
     seeds = range(args.eval_seed, args.eval_seed + args.episodes)
     counts = sort_failures([tr.run(s) for s in seeds], threshold)
@@ -82,7 +84,7 @@ def main() -> None:
     print(metrics, flush=True)
     write_result(args.name, seeds=[args.eval_seed], metrics=metrics,
                  extra={"model": str(args.model), "anchor": args.anchor, "hold": args.hold, "squeeze_below": args.squeeze_below,
-                        "gain": args.gain, "feedforward": args.feedforward, "episodes": args.episodes, "threshold": threshold})
+                        "gain": args.gain, "feedforward": args.feedforward, "feedforward_source": args.feedforward_source, "episodes": args.episodes, "threshold": threshold})
 
 
 if __name__ == "__main__":

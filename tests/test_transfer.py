@@ -123,6 +123,36 @@ def test_translator_gives_the_tracker_its_targets_step():
     assert any(s[2].abs().sum() > 0 for s in seen) and any(s[0] == "hold" for s in seen)
 
 
+def test_translator_feeds_forward_the_teachers_own_motion():
+    """feedforward_source="teacher": the step is the teacher's grip displacement (0 first, while held, when done)."""
+    torch.manual_seed(0)
+    ae = PairedAutoencoder(28, 36)
+    ae.fit_scalers(torch.randn(64, 28), torch.randn(64, 36))
+    tr = build_translator("tbc/FetchPush-v0", "tbc/YumiConstrainedPush-v0", ae, hold=True, feedforward=1.0,
+                          feedforward_source="teacher")
+    seen, tracker, last = [], tr.tracker, {}
+
+    class Logging:
+        feedforward, position_key, step_key = tracker.feedforward, tracker.position_key, tracker.step_key
+
+        def __call__(self, td):
+            grip = torch.as_tensor(tr.teacher_env.unwrapped.robot.grip_pos(tr.teacher_env.unwrapped.data).copy(),
+                                   dtype=torch.float32)
+            seen.append((tr.teacher.phase(0), grip - last.get("grip", grip), td.get("target_grasp_centre_step")[0]))
+            last["grip"] = grip
+            return tracker(td)
+
+    tr.tracker = Logging()
+    tr.run(seed=0)
+    assert torch.equal(seen[0][2], torch.zeros(3))
+    for phase, moved, step in seen[1:]:
+        torch.testing.assert_close(step, torch.zeros(3) if phase == "hold" else moved)
+    assert any(s[2].abs().sum() > 0 for s in seen)
+    with pytest.raises(ValueError, match="feedforward_source"):
+        build_translator("tbc/FetchPush-v0", "tbc/YumiConstrainedPush-v0", ae, feedforward=1.0,
+                         feedforward_source="decoded")
+
+
 def test_object_anchored_translation_aims_at_the_teachers_object():
     """With anchor=True the grasp-point target is the teacher's real object minus the decoded offset."""
     from tbc.controllers.tracking import object_anchor_parts

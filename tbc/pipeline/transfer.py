@@ -48,8 +48,7 @@ class Translator:
         student_env: Student gymnasium env.
         cross_decode: A :class:`~tbc.transforms.CrossDecode` (teacher -> student) with the tracker's parts.
         tracker: A tracking controller (:mod:`tbc.controllers.tracking`); one with ``feedforward > 0`` also
-            gets its position target's change since the previous step (``<position_key>_step``, zero on
-            the first step; after anchoring and holding, so a held target does not move).
+            gets a step of its position target under ``<position_key>_step`` (see ``feedforward_source``).
         anchor: ``None`` (the thesis: track the decoded positions as they are) or ``(rel_key, position_keys)``
             for **object-anchored** translation: the decoded grasp point is replaced by the teacher's real
             object position (table frame, so the same in both scenes) minus the decoded ``object - grasp``
@@ -74,6 +73,11 @@ class Translator:
             teacher is, not that it pushes; a P-controller tracking it stops short of the surface. Needs
             a teacher robot whose actions are Cartesian displacements
             (:meth:`~tbc.envs.robot.Robot.commanded_displacement`).
+        feedforward_source: What a feed-forward tracker gets as its target's step: ``"target"``, the change
+            of its (decoded, anchored, held) position target since the previous step; or ``"teacher"``, the
+            displacement the teacher's grip point made in its last env step (a vector, the same in both
+            scenes), which a translation does not blur. Zero on the first step, once the teacher is done and
+            while the targets are held.
 
     Example:
         See :func:`build_translator`.
@@ -83,7 +87,11 @@ class Translator:
                  anchor: tuple[str, tuple[str, ...]] | None = None,
                  hold: tuple[tuple[str, ...], tuple[str, ...]] | None = None,
                  parked_at_start: bool = False,
-                 blocked: tuple[tuple[str, ...], tuple[str, ...]] | None = None) -> None:
+                 blocked: tuple[tuple[str, ...], tuple[str, ...]] | None = None,
+                 feedforward_source: str = "target") -> None:
+        if feedforward_source not in ("target", "teacher"):
+            raise ValueError(f"feedforward_source must be 'target' or 'teacher', got {feedforward_source!r}")
+        self.feedforward_source = feedforward_source
         self.teacher_env, self.teacher = teacher_env, teacher
         self.student_env, self.cross_decode, self.tracker = student_env, cross_decode, tracker
         if anchor is not None:
@@ -148,13 +156,14 @@ class Translator:
         last_target: torch.Tensor | None = None  # the tracker's position target of the last step
         while not s_done:
             # the teacher moves first; the student tracks the translation of the state it reached
-            residual = None
+            residual, t_moved = None, None
             if not t_done:
                 tu = t_env.unwrapped
                 t_grip = tu.robot.grip_pos(tu.data).copy()
                 t_action = self.teacher.act(t_obs, first=first)
                 t_obs, _, t_term, t_trunc, _ = t_env.step(t_action)
                 t_done = t_term or t_trunc
+                t_moved = tu.robot.grip_pos(tu.data) - t_grip
                 if self.blocked is not None:
                     # a vector: the scenes' table frames differ by a translation only
                     residual = t_grip + tu.robot.commanded_displacement(t_action) - tu.robot.grip_pos(tu.data)
@@ -184,9 +193,13 @@ class Translator:
                 previous = {k: td_s.get(k).clone() for k in keys}
             if getattr(self.tracker, "feedforward", 0.0):
                 # the target's change since the last step, for the tracker's velocity feed-forward
-                key = self.tracker.position_key
-                target = td_s.get(key).clone()
-                td_s.set(self.tracker.step_key, torch.zeros_like(target) if last_target is None else target - last_target)
+                target = td_s.get(self.tracker.position_key).clone()
+                if self.feedforward_source == "teacher":
+                    still = t_moved is None or (self.hold is not None and phase in self.hold[0]) or last_target is None
+                    step = torch.zeros_like(target) if still else torch.as_tensor(t_moved, dtype=target.dtype).expand_as(target)
+                else:
+                    step = torch.zeros_like(target) if last_target is None else target - last_target
+                td_s.set(self.tracker.step_key, step)
                 last_target = target
             action = self.tracker(td_s)["action"][0].numpy().astype(np.float32)
             next_obs, reward, s_term, s_trunc, info = s_env.step(action)
@@ -250,7 +263,8 @@ def _to_transitions(rows: list) -> TensorDict:
 def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: float | None = None,
                      anchor: bool = False, hold: bool = False, squeeze_below: float | None = None,
                      parked_at_start: bool = False, press_dwell: int = 0, press_lift: float = 0.0,
-                     blocked_phases: tuple[str, ...] = (), feedforward: float = 0.0) -> Translator:
+                     blocked_phases: tuple[str, ...] = (), feedforward: float = 0.0,
+                     feedforward_source: str = "target") -> Translator:
     """A :class:`Translator` for two env ids and a trained paired autoencoder (teacher = robot a).
 
     ``gain`` overrides the tracking controller's default gain; ``anchor=True`` makes the translation
@@ -264,7 +278,8 @@ def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: floa
     ``blocked_phases`` (e.g. ``("press",)``) adds the blocked part of the teacher's command to the student's
     position targets in those phases (``blocked`` of :class:`Translator`); ``feedforward`` adds that
     many times the position target's last step to the tracker's command (velocity feed-forward, see
-    :class:`~tbc.controllers.tracking.YumiConstrainedTracker`; 0: the thesis' P-controller).
+    :class:`~tbc.controllers.tracking.YumiConstrainedTracker`; 0: the thesis' P-controller), that step taken
+    from ``feedforward_source`` (``"target"`` or ``"teacher"``, see :class:`Translator`).
 
     Example:
         >>> import torch
@@ -313,4 +328,4 @@ def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: floa
     hold_spec = (("hold",), tuple(tracker_parts(robot))) if hold else None
     blocked_spec = (tuple(blocked_phases), object_anchor_parts(robot)[1]) if blocked_phases else None
     return Translator(teacher_env, teacher, student_env, decode, tracker, anchor=anchor_spec, hold=hold_spec,
-                      parked_at_start=parked_at_start, blocked=blocked_spec)
+                      parked_at_start=parked_at_start, blocked=blocked_spec, feedforward_source=feedforward_source)
