@@ -30,6 +30,11 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--squeeze-below", type=float, default=None,
                         help="YuMi tracker: command a firm grasp whenever the decoded gap is below this (m); "
                              "0.085 suits Pick & Place, not Push")
+    parser.add_argument("--feedforward", type=float, default=0.0,
+                        help="tracker velocity feed-forward (0: the thesis' P-controller; 1 with --gain 0.3 and "
+                             "--feedforward-source teacher is the best measured Push tracker)")
+    parser.add_argument("--feedforward-source", choices=("target", "teacher"), default="target",
+                        help="what is fed forward: the target's change, or the teacher's grip displacement")
     parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--quick", action="store_true", help="5 episodes")
     args = parser.parse_args(argv)
@@ -39,6 +44,8 @@ def main(argv: list[str] | None = None) -> dict:
         parser.error(f"--gain must be > 0, got {args.gain}")
     if args.seed < 0:
         parser.error(f"--seed must be >= 0, got {args.seed}")
+    if not args.feedforward >= 0:
+        parser.error(f"--feedforward must be >= 0, got {args.feedforward}")
     tbc.limit_threads(1)
     from tbc.envs import ENV_IDS, REGISTRY
     from tbc.models import PairedAutoencoder
@@ -54,7 +61,8 @@ def main(argv: list[str] | None = None) -> dict:
             model.check_layout({"robot_a": REGISTRY[teacher_id].robot, "robot_b": REGISTRY[student_id].robot},
                                source=str(args.model))
         tr = build_translator(teacher_id, student_id, model, gain=args.gain, anchor=args.anchor, hold=args.hold,
-                              squeeze_below=args.squeeze_below)
+                              squeeze_below=args.squeeze_below, feedforward=args.feedforward,
+                              feedforward_source=args.feedforward_source)
     except (FileNotFoundError, ValueError) as err:
         parser.error(f"--model: {err}")
     n_a = tr.teacher_env.unwrapped.robot.observation_dim + 3
