@@ -3,9 +3,10 @@
 The learned translation (``zero_shot.py``) decodes where the student's grasp point should be. Here it is
 replaced by an oracle: the student's grasp-centre target is the teacher's grip point itself, carried from
 the teacher's table frame into the student's (the two scenes differ by a translation), with the gripper gap
-held at a fixed value (a pusher's closed gap). No learning is involved, so this bounds what any
-translation of the *teacher's path* can give a given tracking controller: if the oracle fails, the
-tracker or the embodiment gap is the limit, not the shared space.
+held at a fixed value (a pusher's closed gap). No learning is involved, so this is what a tracking
+controller makes of the teacher's path reproduced exactly: where the oracle fails, the tracker and the two
+bodies are the limit of path-following, not the shared space. It is not an upper bound on learned
+translations, which may move the student differently from the teacher (better or worse).
 
 Usage: python benchmarks/zero_shot_oracle.py [--tasks Push] [--feedforwards 0 1] [--gains 0.5]
     [--episodes 300] [--eval-seed 9000000]
