@@ -156,6 +156,17 @@ def add_press_arguments(parser: Any) -> None:
                              "the student's targets")
 
 
+def add_tracker_arguments(parser: Any, *, gain: bool = True) -> None:
+    """The tracking controller's flags (``tbc.pipeline.build_translator``), shared by the benchmarks."""
+    if gain:
+        parser.add_argument("--gain", type=float, default=None, help="tracking gain (default: the tracker's)")
+    parser.add_argument("--feedforward", type=float, default=0.0,
+                        help="tracker velocity feed-forward (tbc.controllers.tracking; 0: the thesis' P-controller)")
+    parser.add_argument("--feedforward-source", choices=("target", "teacher"), default="target",
+                        help="what the feed-forward feeds: the target's change, or the teacher's grip "
+                             "displacement (tbc.pipeline.Translator)")
+
+
 def run_jobs(fn: Any, jobs: list, processes: int, *, one_job_per_process: bool = False):
     """Yield ``fn(job)`` for every job as it finishes, ``processes`` at a time, in spawned processes.
 

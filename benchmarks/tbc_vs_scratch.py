@@ -27,6 +27,7 @@ import numpy as np
 from _common import (
     RESULTS,
     add_press_arguments,
+    add_tracker_arguments,
     reached,
     run_jobs,
     run_minutes_per_100k,
@@ -316,12 +317,7 @@ def main() -> None:
                              "fingers, its Pick & Place env carries the box to the same table goal)")
     parser.add_argument("--hold", action="store_true",
                         help="the student keeps its targets while the teacher holds (tbc.pipeline.Translator)")
-    parser.add_argument("--gain", type=float, default=None,
-                        help="tracking gain of the demos' translation (default: the tracker's)")
-    parser.add_argument("--feedforward", type=float, default=0.0,
-                        help="tracker velocity feed-forward of the demos' translation (tbc.controllers.tracking)")
-    parser.add_argument("--feedforward-source", choices=("target", "teacher"), default="target",
-                        help="what the feed-forward feeds: the target's change, or the teacher's grip displacement (tbc.pipeline.Translator)")
+    add_tracker_arguments(parser)
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
     parser.add_argument("--frames", type=int, default=150_000, help="TBC online frames (scratch gets + demo steps)")
     parser.add_argument("--scratch-frames", type=int, default=None,

@@ -14,7 +14,7 @@ import dataclasses
 import json
 from pathlib import Path
 
-from _common import add_press_arguments, write_result
+from _common import add_press_arguments, add_tracker_arguments, write_result
 
 import tbc
 
@@ -34,11 +34,7 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=300)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--gain", type=float, default=None, help="tracking gain (default: the tracker's)")
-    parser.add_argument("--feedforward", type=float, default=0.0,
-                        help="tracker velocity feed-forward: this many times the target's last step is added "
-                             "to the command (0: the thesis' P-controller)")
-    parser.add_argument("--feedforward-source", choices=("target", "teacher"), default="target",
-                        help="what the feed-forward feeds: the target's change, or the teacher's grip displacement (tbc.pipeline.Translator)")
+    add_tracker_arguments(parser, gain=False)
     parser.add_argument("--anchor", action="store_true",
                         help="object-anchored translation (decoded grasp point relative to the teacher's object)")
     parser.add_argument("--hold", action="store_true",

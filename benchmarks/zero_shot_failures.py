@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from _common import write_result
+from _common import add_tracker_arguments, write_result
 
 import tbc
 
@@ -55,11 +55,7 @@ def main() -> None:
     parser.add_argument("--anchor", action="store_true")
     parser.add_argument("--hold", action="store_true")
     parser.add_argument("--squeeze-below", type=float, default=None, help="YuMi tracker: command a firm grasp whenever the decoded gap is below this (m); off by default")
-    parser.add_argument("--gain", type=float, default=None, help="tracking gain (default: the tracker's)")
-    parser.add_argument("--feedforward", type=float, default=0.0,
-                        help="tracker velocity feed-forward (tbc.controllers.tracking; 0: the thesis' P-controller)")
-    parser.add_argument("--feedforward-source", choices=("target", "teacher"), default="target",
-                        help="what the feed-forward feeds: the target's change, or the teacher's grip displacement (tbc.pipeline.Translator)")
+    add_tracker_arguments(parser)
     parser.add_argument("--name", default="zero_shot_failures")
     args = parser.parse_args()
     if args.episodes < 1:
