@@ -156,10 +156,9 @@ def add_press_arguments(parser: Any) -> None:
                              "the student's targets")
 
 
-def add_tracker_arguments(parser: Any, *, gain: bool = True) -> None:
+def add_tracker_arguments(parser: Any) -> None:
     """The tracking controller's flags (``tbc.pipeline.build_translator``), shared by the benchmarks."""
-    if gain:
-        parser.add_argument("--gain", type=float, default=None, help="tracking gain (default: the tracker's)")
+    parser.add_argument("--gain", type=float, default=None, help="tracking gain (default: the tracker's)")
     parser.add_argument("--feedforward", type=float, default=0.0,
                         help="tracker velocity feed-forward (tbc.controllers.tracking; 0: the thesis' P-controller)")
     parser.add_argument("--feedforward-source", choices=("target", "teacher"), default="target",

@@ -33,8 +33,7 @@ def main() -> None:
     parser.add_argument("--lr", type=float, default=1e-3)
     parser.add_argument("--episodes", type=int, default=300)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--gain", type=float, default=None, help="tracking gain (default: the tracker's)")
-    add_tracker_arguments(parser, gain=False)
+    add_tracker_arguments(parser)
     parser.add_argument("--anchor", action="store_true",
                         help="object-anchored translation (decoded grasp point relative to the teacher's object)")
     parser.add_argument("--hold", action="store_true",
