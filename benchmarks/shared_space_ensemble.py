@@ -22,7 +22,7 @@ import argparse
 import json
 from pathlib import Path
 
-from _common import write_result
+from _common import add_tracker_arguments, write_result
 
 import tbc
 
@@ -47,7 +47,10 @@ def main() -> None:
     parser.add_argument("--hold", action="store_true", help="keep the targets while the teacher holds")
     parser.add_argument("--val-episodes", type=int, default=60)
     parser.add_argument("--episodes", type=int, default=300)
+    parser.add_argument("--val-only", action="store_true",
+                        help="score the validation seeds only (choose on them before spending held-out seeds)")
     parser.add_argument("--name", default="shared_space_ensemble")
+    add_tracker_arguments(parser)
     args = parser.parse_args()
     if args.models is not None:
         missing = [str(p) for p in args.models if not p.is_file()]
@@ -90,8 +93,10 @@ def main() -> None:
         ens = PairedAutoencoderEnsemble([members[i] for i in idx])
         for task in args.tasks:
             tr = build_translator(f"tbc/{args.teacher}{task}-v0", f"tbc/{args.student}{task}-v0", ens,
-                                  anchor=args.anchor, hold=args.hold)
-            for split, first, n in (("val", 8_000_000, args.val_episodes), ("test", 9_000_000, args.episodes)):
+                                  anchor=args.anchor, hold=args.hold, gain=args.gain, feedforward=args.feedforward,
+                                  feedforward_source=args.feedforward_source)
+            splits = (("val", 8_000_000, args.val_episodes), ("test", 9_000_000, args.episodes))
+            for split, first, n in splits[:1] if args.val_only else splits:
                 zs = tr.zero_shot(range(first, first + n))
                 key = f"{label}/{pair}/{task.lower()}"
                 metrics[f"{key}/{split}_success_last"] = zs["success"]
@@ -100,7 +105,8 @@ def main() -> None:
     write_result(args.name, seeds=[args.seed], metrics=metrics,
                  extra={"twins": str(args.twins), "members": [str(p) for p in paths], "subsets": subsets,
                         "anchor": args.anchor, "hold": args.hold, "val_episodes": args.val_episodes,
-                        "episodes": args.episodes,
+                        "episodes": 0 if args.val_only else args.episodes, "gain": args.gain,
+                        "feedforward": args.feedforward, "feedforward_source": args.feedforward_source,
                         # with --models the members were trained elsewhere: their files hold their settings
                         "shared_space": None if args.models else json.loads(json.dumps(cfg.__dict__, default=str))})
 
