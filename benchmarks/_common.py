@@ -151,9 +151,6 @@ def add_press_arguments(parser: Any) -> None:
     parser.add_argument("--press-lift", type=float, default=0.0,
                         help="button task: the Fetch teacher then lifts its closed gripper this high (m) before "
                              "the Pick & Place")
-    parser.add_argument("--blocked-phases", nargs="*", default=[],
-                        help="button task: teacher phases in which the blocked part of its command is added to "
-                             "the student's targets")
 
 
 def add_tracker_arguments(parser: Any) -> None:
@@ -164,6 +161,9 @@ def add_tracker_arguments(parser: Any) -> None:
     parser.add_argument("--feedforward-source", choices=("target", "teacher"), default="target",
                         help="what the feed-forward feeds: the target's change, or the teacher's grip "
                              "displacement (tbc.pipeline.Translator)")
+    parser.add_argument("--blocked-phases", nargs="*", default=[],
+                        help="teacher phases in which the blocked part of its command is added to the student's "
+                             "targets (tbc.pipeline.Translator's blocked; e.g. press for the button, push for Push)")
 
 
 def run_jobs(fn: Any, jobs: list, processes: int, *, one_job_per_process: bool = False):

@@ -82,7 +82,8 @@ def main() -> None:
         return build_translator(f"tbc/{args.teacher}{task}-v0", f"tbc/{args.student}{task}-v0", model,
                                 anchor=args.anchor, hold=args.hold, squeeze_below=args.squeeze_below,
                                 gain=args.gain, feedforward=args.feedforward,
-                                feedforward_source=args.feedforward_source)
+                                feedforward_source=args.feedforward_source,
+                                blocked_phases=tuple(args.blocked_phases))
 
     def score(model) -> float:
         res = {task: translator(task, model).zero_shot(range(args.val_seed, args.val_seed + args.val_episodes))
@@ -128,6 +129,7 @@ def main() -> None:
                         "val_episodes": args.val_episodes, "val_seed": args.val_seed, "anchor": args.anchor,
                         "hold": args.hold, "squeeze_below": args.squeeze_below, "realign": not args.no_realign,
                         "gain": args.gain, "feedforward": args.feedforward, "feedforward_source": args.feedforward_source,
+                        "blocked_phases": list(args.blocked_phases),
                         "teacher_kwargs": ds.meta["config"].get("teacher_kwargs", {}),
                         "shared_space": json.loads(json.dumps(cfg.__dict__, default=str))})
     _plot(cycles, per_cycle, ds, best, torch, RESULTS / f"{args.name}.png", [int(i) for i in res.val_episodes[:3]],

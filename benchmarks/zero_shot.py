@@ -103,13 +103,14 @@ def main() -> None:
         res = fit_shared_space(twins, cfg, out_path=model_path)
         model, history = res.model, res.history
     metrics = {f"{pair}/twin_rejection_rate": round(twins.meta["rejection_rate"], 4)}
-    # the press options act on the button task only (the other tasks have no parked object and no press)
-    press = {"parked_at_start": args.parked_at_start, "press_dwell": args.press_dwell, "press_lift": args.press_lift,
-             "blocked_phases": tuple(args.blocked_phases)}
+    # the press options act on the button task only (the other tasks have no parked object and no press);
+    # --blocked-phases on every task (the Translator refuses phases its teacher does not have)
+    press = {"parked_at_start": args.parked_at_start, "press_dwell": args.press_dwell, "press_lift": args.press_lift}
     for task in args.tasks:
         tr = build_translator(f"tbc/{args.teacher}{args.teacher_task or task}-v0", f"tbc/{args.student}{task}-v0", model, gain=args.gain,
                               anchor=args.anchor, hold=args.hold, squeeze_below=args.squeeze_below,
-                              feedforward=args.feedforward, feedforward_source=args.feedforward_source, **(press if task == "PickAndPlaceButton" else {}))
+                              feedforward=args.feedforward, feedforward_source=args.feedforward_source, blocked_phases=tuple(args.blocked_phases),
+                              **(press if task == "PickAndPlaceButton" else {}))
         zs = tr.zero_shot(range(args.eval_seed, args.eval_seed + args.episodes))
         key = task.lower() if args.teacher_task in (None, task) else f"{task.lower()}_by_{args.teacher_task.lower()}"
         metrics[f"{pair}/{key}/success_last"] = zs["success"]

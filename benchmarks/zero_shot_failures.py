@@ -70,7 +70,8 @@ def main() -> None:
         parser.error(f"--model: {err}")
     tr = build_translator(f"tbc/{args.teacher}{args.task}-v0", f"tbc/{args.student}{args.task}-v0", model,
                           anchor=args.anchor, hold=args.hold, squeeze_below=args.squeeze_below, gain=args.gain,
-                          feedforward=args.feedforward, feedforward_source=args.feedforward_source)
+                          feedforward=args.feedforward, feedforward_source=args.feedforward_source,
+                          blocked_phases=tuple(args.blocked_phases))
     threshold = float(tr.student_env.unwrapped.distance_threshold)
     seeds = range(args.eval_seed, args.eval_seed + args.episodes)
     counts = sort_failures([tr.run(s) for s in seeds], threshold)
@@ -80,7 +81,8 @@ def main() -> None:
     print(metrics, flush=True)
     write_result(args.name, seeds=[args.eval_seed], metrics=metrics,
                  extra={"model": str(args.model), "anchor": args.anchor, "hold": args.hold, "squeeze_below": args.squeeze_below,
-                        "gain": args.gain, "feedforward": args.feedforward, "feedforward_source": args.feedforward_source, "episodes": args.episodes, "threshold": threshold})
+                        "gain": args.gain, "feedforward": args.feedforward, "feedforward_source": args.feedforward_source,
+                        "blocked_phases": list(args.blocked_phases), "episodes": args.episodes, "threshold": threshold})
 
 
 if __name__ == "__main__":

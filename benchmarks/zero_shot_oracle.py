@@ -8,10 +8,17 @@ controller makes of the teacher's path reproduced exactly: where the oracle fail
 bodies are the limit of path-following, not the shared space. It is not an upper bound on learned
 translations, which may move the student differently from the teacher (better or worse).
 
+``--pusher-gaps`` adds runs in which YuMi pushes with **one** gripper: that gripper on the teacher's grip
+point, the other ``gap`` m away along y, on the side towards which the object has to move in y (chosen once
+per episode from the start and the goal), instead of the two grippers side by side around the grip point.
+
 Usage: python benchmarks/zero_shot_oracle.py [--tasks Push] [--feedforwards 0 1] [--gains 0.5]
-    [--episodes 300] [--eval-seed 9000000]
-Writes ``benchmarks/results/<name>.json``: ``oracle/<teacher>_to_<student>/<task>/ff<f>_gain<g>/success_last``
-and ``/success_any``.
+    [--pusher-gaps 0.18] [--episodes 300] [--eval-seed 9000000]
+Writes ``benchmarks/results/<name>.json``: ``oracle/<teacher>_to_<student>/<task>/<run>/success_last`` and
+``/success_any`` (``<run>``: ``ff<f>_gain<g>``, with ``_pusher<gap>`` for the one-gripper runs), and per push
+direction (the angle between the start-to-goal line and the x axis, folded into 0-90 degrees; episodes whose
+goal is within 5 cm of the start left out) ``/<run>/angle<lo>-<hi>/success_last``, ``/along_median`` (the
+final object-to-goal error along the push line, > 0: pushed past) and ``/lateral_abs_median``.
 """
 
 from __future__ import annotations
@@ -19,6 +26,7 @@ from __future__ import annotations
 import argparse
 import time
 
+import numpy as np
 import torch
 from _common import write_result
 from tensordict import TensorDictBase
@@ -30,7 +38,11 @@ class TeacherPathOracle:
     """A stand-in for :class:`~tbc.transforms.CrossDecode`: the teacher's grip point, in the student's frame.
 
     Writes the YuMi-constrained tracker's parts (grasp centre, left and right gripper targets at ``gap``).
+    With ``side`` = +1 / -1 the right / left gripper goes on the teacher's grip point and the grasp centre
+    lies ``gap / 2`` beside it (a one-gripper push); 0: the grasp centre on the grip point.
     """
+
+    side = 0.0
 
     def __init__(self, teacher_env, student_env, gap: float) -> None:
         from tbc.controllers.tracking import tracker_parts
@@ -44,11 +56,31 @@ class TeacherPathOracle:
         from tbc.controllers.diff_ik import constrained_gripper_targets
 
         grip = self.teacher.grip_pos(self.teacher_env.unwrapped.data)
-        centre = self.student.to_world(self.teacher.to_table(grip))
+        centre = self.student.to_world(self.teacher.to_table(grip)) + np.array([0.0, self.side * self.gap / 2, 0.0])
         left, right = constrained_gripper_targets(centre, self.gap)
         for key, value in (("target_grasp_centre", centre), ("target_left", left), ("target_right", right)):
             td.set(key, torch.as_tensor(value, dtype=torch.float32).reshape(1, 3))
         return td
+
+
+def _by_direction(key: str, rows: list) -> dict[str, float]:
+    """Success and final errors per push direction (rows: success, success_any, start-to-goal xy, end error xy)."""
+    out: dict[str, float] = {}
+    rows = [r for r in rows if np.linalg.norm(r[2]) > 0.05]
+    angle = np.array([np.degrees(np.arctan2(abs(r[2][1]), abs(r[2][0]))) for r in rows])
+    for lo, hi in ((0, 30), (30, 60), (60, 90)):
+        idx = [i for i, a in enumerate(angle) if lo <= a < hi or (hi == 90 and a == 90)]
+        if not idx:
+            continue
+        unit = [rows[i][2] / np.linalg.norm(rows[i][2]) for i in idx]
+        along = [float(rows[i][3] @ n) for i, n in zip(idx, unit)]
+        lateral = [abs(float(rows[i][3] @ np.array([-n[1], n[0]]))) for i, n in zip(idx, unit)]
+        sub = f"{key}/angle{lo}-{hi}"
+        out[f"{sub}/episodes"] = float(len(idx))
+        out[f"{sub}/success_last"] = float(np.mean([rows[i][0] for i in idx]))
+        out[f"{sub}/along_median"] = float(np.median(along))
+        out[f"{sub}/lateral_abs_median"] = float(np.median(lateral))
+    return out
 
 
 def main() -> None:
@@ -59,6 +91,8 @@ def main() -> None:
     parser.add_argument("--feedforwards", type=float, nargs="+", default=[0.0, 1.0])
     parser.add_argument("--gains", type=float, nargs="+", default=[0.5])
     parser.add_argument("--gap", type=float, default=0.05, help="the student's gripper gap (m), held fixed")
+    parser.add_argument("--pusher-gaps", type=float, nargs="*", default=[],
+                        help="also run one-gripper pushes with these gaps (m) between the pusher and the idle gripper")
     parser.add_argument("--no-hold", action="store_true", help="follow the teacher through its 'hold' phase")
     parser.add_argument("--episodes", type=int, default=300)
     parser.add_argument("--eval-seed", type=int, default=9_000_000,
@@ -67,6 +101,11 @@ def main() -> None:
     args = parser.parse_args()
     if args.student != "YumiConstrained":
         parser.error("the oracle writes the YumiConstrained tracker's parts; --student must be YumiConstrained")
+    from tbc.controllers.diff_ik import GAP_RANGE
+
+    bad = [g for g in [args.gap, *args.pusher_gaps] if not GAP_RANGE[0] <= g <= GAP_RANGE[1]]
+    if bad:
+        parser.error(f"gaps must lie in YuMi's range {GAP_RANGE} m, got {bad}")
 
     import gymnasium as gym
 
@@ -79,20 +118,32 @@ def main() -> None:
     seeds = range(args.eval_seed, args.eval_seed + args.episodes)
     for task in args.tasks:
         teacher_env, student_env = gym.make(f"tbc/{args.teacher}{task}-v0"), gym.make(f"tbc/{args.student}{task}-v0")
-        oracle = TeacherPathOracle(teacher_env, student_env, args.gap)
         hold = None if args.no_hold else (("hold",), tuple(tracker_parts(args.student)))
-        for ff in args.feedforwards:
-            for gain in args.gains:
-                t0 = time.perf_counter()
-                tracker = YumiConstrainedTracker(gain=gain, feedforward=ff)
-                tr = Translator(teacher_env, make_teacher(teacher_env), student_env, oracle, tracker, hold=hold)
-                zs = tr.zero_shot(seeds)
-                key = f"oracle/{pair}/{task.lower()}/ff{ff:g}_gain{gain:g}"
-                metrics[f"{key}/success_last"] = zs["success"]
-                metrics[f"{key}/success_any"] = zs["success_any"]
-                print(key, zs, f"{time.perf_counter() - t0:.0f} s", flush=True)
+        for pusher in [None, *args.pusher_gaps]:
+            oracle = TeacherPathOracle(teacher_env, student_env, args.gap if pusher is None else pusher)
+            for ff in args.feedforwards:
+                for gain in args.gains:
+                    t0 = time.perf_counter()
+                    tracker = YumiConstrainedTracker(gain=gain, feedforward=ff)
+                    tr = Translator(teacher_env, make_teacher(teacher_env), student_env, oracle, tracker, hold=hold)
+                    key = f"oracle/{pair}/{task.lower()}/ff{ff:g}_gain{gain:g}" + ("" if pusher is None else f"_pusher{pusher:g}")
+                    rows = []
+                    for seed in seeds:
+                        u = student_env.unwrapped
+                        spec = u.task.sample_spec(np.random.default_rng(seed), u.robot)
+                        line = (np.asarray(spec.goal) - np.asarray(spec.object_pos))[:2]
+                        oracle.side = 0.0 if pusher is None else (1.0 if line[1] >= 0 else -1.0)
+                        ep = tr.run(seed, spec)
+                        end = u.robot.to_table(ep.transitions.get(("next", "achieved_goal"))[-1].numpy())[:2]
+                        rows.append((ep.success, ep.success_any, line, end - np.asarray(spec.goal)[:2]))
+                    metrics[f"{key}/success_last"] = float(np.mean([r[0] for r in rows]))
+                    metrics[f"{key}/success_any"] = float(np.mean([r[1] for r in rows]))
+                    metrics.update(_by_direction(key, rows))
+                    print(key, {k[len(key) + 1:]: round(v, 3) for k, v in metrics.items() if k.startswith(key)},
+                          f"{time.perf_counter() - t0:.0f} s", flush=True)
     write_result(args.name, seeds=list(seeds), metrics=metrics,
                  extra={"episodes": args.episodes, "eval_seed": args.eval_seed, "gap": args.gap,
+                        "pusher_gaps": args.pusher_gaps,
                         "hold": not args.no_hold, "teacher": args.teacher, "student": args.student})
 
 
