@@ -311,3 +311,33 @@ def test_teacher_path_oracle_targets_the_teachers_grip_point(monkeypatch):
     tr = Translator(te, make_teacher(te), se, oracle, YumiConstrainedTracker(feedforward=1.0))
     ep = tr.run(seed=5)
     assert ep.steps == 50 and 0.0 <= ep.min_grip_object_distance < 0.5
+
+
+def test_teacher_path_oracle_one_gripper_push_and_direction_breakdown(monkeypatch):
+    """One-gripper pushes put the right (side +1) or left (-1) gripper on the grip point; the breakdown bins by angle."""
+    from pathlib import Path
+
+    import gymnasium as gym
+
+    monkeypatch.syspath_prepend(str(Path(__file__).resolve().parent.parent / "benchmarks"))
+    from zero_shot_oracle import TeacherPathOracle, _by_direction
+
+    te, se = gym.make("tbc/FetchPush-v0"), gym.make("tbc/YumiConstrainedPush-v0")
+    obs, _ = te.reset(seed=3)
+    td0 = TensorDict({k: torch.as_tensor(v).unsqueeze(0) for k, v in obs.items()}, [1])
+    t, s = te.unwrapped.robot, se.unwrapped.robot
+    grip = s.to_world(t.to_table(t.grip_pos(te.unwrapped.data)))
+    oracle = TeacherPathOracle(te, se, gap=0.18)
+    for side, pusher in ((1.0, "target_right"), (-1.0, "target_left")):
+        oracle.side = side
+        td = oracle(td0.clone())
+        np.testing.assert_allclose(td[pusher][0].numpy(), grip, atol=1e-6)
+        assert (td["target_left"] - td["target_right"]).norm().item() == pytest.approx(0.18, abs=1e-6)
+    # rows: success, success_any, start-to-goal xy, final error xy
+    rows = [(True, True, np.array([0.1, 0.0]), np.array([0.02, 0.0])),     # along x, pushed 2 cm past
+            (False, True, np.array([0.0, -0.2]), np.array([0.0, 0.03])),    # along -y, 3 cm short
+            (True, True, np.array([0.01, 0.01]), np.array([0.0, 0.0]))]     # within 5 cm: left out
+    out = _by_direction("k", rows)
+    assert out["k/angle0-30/episodes"] == 1 and out["k/angle0-30/along_median"] == pytest.approx(0.02)
+    assert out["k/angle60-90/success_last"] == 0.0 and out["k/angle60-90/along_median"] == pytest.approx(-0.03)
+    assert "k/angle30-60/episodes" not in out
