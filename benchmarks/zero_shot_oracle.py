@@ -73,8 +73,8 @@ def _by_direction(key: str, rows: list) -> dict[str, float]:
         if not idx:
             continue
         unit = [rows[i][2] / np.linalg.norm(rows[i][2]) for i in idx]
-        along = [float(rows[i][3] @ n) for i, n in zip(idx, unit)]
-        lateral = [abs(float(rows[i][3] @ np.array([-n[1], n[0]]))) for i, n in zip(idx, unit)]
+        along = [float(rows[i][3] @ n) for i, n in zip(idx, unit, strict=True)]
+        lateral = [abs(float(rows[i][3] @ np.array([-n[1], n[0]]))) for i, n in zip(idx, unit, strict=True)]
         sub = f"{key}/angle{lo}-{hi}"
         out[f"{sub}/episodes"] = float(len(idx))
         out[f"{sub}/success_last"] = float(np.mean([rows[i][0] for i in idx]))
