@@ -189,3 +189,31 @@ def run_jobs(fn: Any, jobs: list, processes: int, *, one_job_per_process: bool =
             proc.terminate()
         raise
     ex.shutdown(wait=True)
+
+
+def by_push_direction(key: str, rows: list) -> dict[str, float]:
+    """Success and final errors of pushes per direction, as metrics under ``<key>/angle<lo>-<hi>/``.
+
+    ``rows``: ``(success, success_any, start-to-goal xy, final object-minus-goal xy)`` per episode. The angle is
+    that of the start-to-goal line to the x axis folded into 0-90 degrees; episodes whose goal lies within 5 cm
+    of the start are left out. Per bin: ``episodes``, ``success_last``, ``along_median`` (final error along the
+    push line, > 0: pushed past) and ``lateral_abs_median``.
+    """
+    import numpy as np
+
+    out: dict[str, float] = {}
+    rows = [r for r in rows if np.linalg.norm(r[2]) > 0.05]
+    angle = np.array([np.degrees(np.arctan2(abs(r[2][1]), abs(r[2][0]))) for r in rows])
+    for lo, hi in ((0, 30), (30, 60), (60, 90)):
+        idx = [i for i, a in enumerate(angle) if lo <= a < hi or (hi == 90 and a == 90)]
+        if not idx:
+            continue
+        unit = [rows[i][2] / np.linalg.norm(rows[i][2]) for i in idx]
+        along = [float(rows[i][3] @ n) for i, n in zip(idx, unit, strict=True)]
+        lateral = [abs(float(rows[i][3] @ np.array([-n[1], n[0]]))) for i, n in zip(idx, unit, strict=True)]
+        sub = f"{key}/angle{lo}-{hi}"
+        out[f"{sub}/episodes"] = float(len(idx))
+        out[f"{sub}/success_last"] = float(np.mean([rows[i][0] for i in idx]))
+        out[f"{sub}/along_median"] = float(np.median(along))
+        out[f"{sub}/lateral_abs_median"] = float(np.median(lateral))
+    return out

@@ -7,6 +7,8 @@ sorts every failure (student's object not within the env's threshold of the goal
   teacher's phase at the step it left for the last time (``hold``: the teacher had finished);
 * ``never_reached``: it never was.
 
+On Push tasks it also breaks the episodes down by push direction (``_common.by_push_direction``).
+
 Usage: python benchmarks/zero_shot_failures.py --model PATH [--task Push] [--episodes 60]
 [--eval-seed 8000000] [--anchor] [--hold] [--name zero_shot_failures]
 Writes ``benchmarks/results/<name>.json``.
@@ -20,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from _common import add_tracker_arguments, write_result
+from _common import add_tracker_arguments, by_push_direction, write_result
 
 import tbc
 
@@ -74,10 +76,18 @@ def main() -> None:
                           blocked_phases=tuple(args.blocked_phases))
     threshold = float(tr.student_env.unwrapped.distance_threshold)
     seeds = range(args.eval_seed, args.eval_seed + args.episodes)
-    counts = sort_failures([tr.run(s) for s in seeds], threshold)
+    episodes = [tr.run(s) for s in seeds]
+    counts = sort_failures(episodes, threshold)
     key = f"{args.teacher.lower()}_to_{args.student.lower()}/{args.task.lower()}"
     metrics = {f"{key}/{k}": v for k, v in sorted(counts.items())}
     metrics[f"{key}/success_last"] = counts.get("success", 0) / args.episodes
+    if args.task.startswith("Push"):  # per push direction (world-frame vectors: the same in the table frame)
+        rows = []
+        for ep in episodes:
+            t = ep.transitions
+            goal, start, end = (t[k].numpy()[..., :2] for k in ("desired_goal", "achieved_goal", ("next", "achieved_goal")))
+            rows.append((ep.success, ep.success_any, goal[0] - start[0], end[-1] - goal[-1]))
+        metrics.update(by_push_direction(f"{key}/by_direction", rows))
     print(metrics, flush=True)
     write_result(args.name, seeds=[args.eval_seed], metrics=metrics,
                  extra={"model": str(args.model), "anchor": args.anchor, "hold": args.hold, "squeeze_below": args.squeeze_below,

@@ -28,7 +28,7 @@ import time
 
 import numpy as np
 import torch
-from _common import write_result
+from _common import by_push_direction, write_result
 from tensordict import TensorDictBase
 
 import tbc  # noqa: F401  (registers the env ids)
@@ -61,26 +61,6 @@ class TeacherPathOracle:
         for key, value in (("target_grasp_centre", centre), ("target_left", left), ("target_right", right)):
             td.set(key, torch.as_tensor(value, dtype=torch.float32).reshape(1, 3))
         return td
-
-
-def _by_direction(key: str, rows: list) -> dict[str, float]:
-    """Success and final errors per push direction (rows: success, success_any, start-to-goal xy, end error xy)."""
-    out: dict[str, float] = {}
-    rows = [r for r in rows if np.linalg.norm(r[2]) > 0.05]
-    angle = np.array([np.degrees(np.arctan2(abs(r[2][1]), abs(r[2][0]))) for r in rows])
-    for lo, hi in ((0, 30), (30, 60), (60, 90)):
-        idx = [i for i, a in enumerate(angle) if lo <= a < hi or (hi == 90 and a == 90)]
-        if not idx:
-            continue
-        unit = [rows[i][2] / np.linalg.norm(rows[i][2]) for i in idx]
-        along = [float(rows[i][3] @ n) for i, n in zip(idx, unit, strict=True)]
-        lateral = [abs(float(rows[i][3] @ np.array([-n[1], n[0]]))) for i, n in zip(idx, unit, strict=True)]
-        sub = f"{key}/angle{lo}-{hi}"
-        out[f"{sub}/episodes"] = float(len(idx))
-        out[f"{sub}/success_last"] = float(np.mean([rows[i][0] for i in idx]))
-        out[f"{sub}/along_median"] = float(np.median(along))
-        out[f"{sub}/lateral_abs_median"] = float(np.median(lateral))
-    return out
 
 
 def main() -> None:
@@ -138,7 +118,7 @@ def main() -> None:
                         rows.append((ep.success, ep.success_any, line, end - np.asarray(spec.goal)[:2]))
                     metrics[f"{key}/success_last"] = float(np.mean([r[0] for r in rows]))
                     metrics[f"{key}/success_any"] = float(np.mean([r[1] for r in rows]))
-                    metrics.update(_by_direction(key, rows))
+                    metrics.update(by_push_direction(key, rows))
                     print(key, {k[len(key) + 1:]: round(v, 3) for k, v in metrics.items() if k.startswith(key)},
                           f"{time.perf_counter() - t0:.0f} s", flush=True)
     write_result(args.name, seeds=list(seeds), metrics=metrics,

@@ -320,7 +320,8 @@ def test_teacher_path_oracle_one_gripper_push_and_direction_breakdown(monkeypatc
     import gymnasium as gym
 
     monkeypatch.syspath_prepend(str(Path(__file__).resolve().parent.parent / "benchmarks"))
-    from zero_shot_oracle import TeacherPathOracle, _by_direction
+    from _common import by_push_direction
+    from zero_shot_oracle import TeacherPathOracle
 
     te, se = gym.make("tbc/FetchPush-v0"), gym.make("tbc/YumiConstrainedPush-v0")
     obs, _ = te.reset(seed=3)
@@ -337,7 +338,7 @@ def test_teacher_path_oracle_one_gripper_push_and_direction_breakdown(monkeypatc
     rows = [(True, True, np.array([0.1, 0.0]), np.array([0.02, 0.0])),     # along x, pushed 2 cm past
             (False, True, np.array([0.0, -0.2]), np.array([0.0, 0.03])),    # along -y, 3 cm short
             (True, True, np.array([0.01, 0.01]), np.array([0.0, 0.0]))]     # within 5 cm: left out
-    out = _by_direction("k", rows)
+    out = by_push_direction("k", rows)
     assert out["k/angle0-30/episodes"] == 1 and out["k/angle0-30/along_median"] == pytest.approx(0.02)
     assert out["k/angle60-90/success_last"] == 0.0 and out["k/angle60-90/along_median"] == pytest.approx(-0.03)
     assert "k/angle30-60/episodes" not in out
