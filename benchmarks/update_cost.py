@@ -23,7 +23,7 @@ Usage::
 
     python benchmarks/update_cost.py [--frames 20000] [--parts update floor train] [--name update_cost]
         [--fused-adam] [--collectors single multiasync] [--policy-delays 1 2] [--learner-threads 1]
-        [--hiddens 256,256,256 256,256] [--recipes fetch_push]
+        [--hiddens 256,256,256 256,256] [--recipes fetch_push] [--batch-sizes 256 128]
 
 Writes ``benchmarks/results/<name>.json``. Run it on an otherwise idle machine (``floor`` compares within
 alternating rounds, so a loaded machine changes its times but less its ratio).
@@ -204,10 +204,12 @@ def _floor_part(rounds: int, updates: int) -> dict[str, float]:
 
 
 def _train_config(frames: int, collector: str, delay: int, hidden: tuple[int, ...] | None, fused_adam: bool,
-                  recipe_name: str | None) -> DDPGConfig:
+                  recipe_name: str | None, batch_size: int | None = None) -> DDPGConfig:
     """The timed run's config: FetchPush with the defaults, or a named recipe (its env, networks and Adam)."""
     common = dict(seed=0, total_frames=frames, eval_every=frames, eval_episodes=10, collector=collector,
                   policy_delay=delay)
+    if batch_size is not None:
+        common["batch_size"] = batch_size
     if recipe_name is not None:
         return recipe(recipe_name, **common)
     return DDPGConfig("tbc/FetchPush-v0", fused_adam=fused_adam, hidden=hidden, **common)
@@ -216,19 +218,20 @@ def _train_config(frames: int, collector: str, delay: int, hidden: tuple[int, ..
 def _train_part(frames: int, fused_adam: bool = False, collectors: tuple[str, ...] = ("single", "multiasync"),
                 policy_delays: tuple[int, ...] = (1,), rounds: int = 1,
                 hiddens: tuple[tuple[int, ...], ...] = (_DEFAULT_HIDDEN,),
-                recipes: tuple[str, ...] = ()) -> dict[str, float]:
-    """Each (hidden or recipe, delay, collector) run ``rounds`` times, rounds alternating over the settings."""
+                recipes: tuple[str, ...] = (), batch_sizes: tuple[int | None, ...] = (None,)) -> dict[str, float]:
+    """Each (hidden or recipe, delay, batch size, collector) run ``rounds`` times, rounds alternating over the
+    settings; a batch size of ``None`` is the config's own (no metric suffix), others add ``/batch<b>``."""
     from tbc.training import train_ddpg
 
     samples: dict[str, list[float]] = {}
     bases: list[tuple[tuple[int, ...] | None, str | None]] = (
         [(hidden, None) for hidden in hiddens] + [(None, name) for name in recipes])
-    settings = [(base, delay) for base in bases for delay in policy_delays]
+    settings = [(base, delay, b) for base in bases for delay in policy_delays for b in batch_sizes]
     for _ in range(rounds):
-        for (hidden, recipe_name), delay in settings:
-            suffix = _setting_suffix(hidden, recipe_name, delay)
+        for (hidden, recipe_name), delay, b in settings:
+            suffix = _setting_suffix(hidden, recipe_name, delay) + ("" if b is None else f"/batch{b}")
             for collector in collectors:
-                cfg = _train_config(frames, collector, delay, hidden, fused_adam, recipe_name)
+                cfg = _train_config(frames, collector, delay, hidden, fused_adam, recipe_name, b)
                 with tempfile.TemporaryDirectory() as tmp:
                     t0 = time.perf_counter()
                     res = train_ddpg(cfg, tmp, progress=False)
@@ -243,8 +246,8 @@ def _train_part(frames: int, fused_adam: bool = False, collectors: tuple[str, ..
         for k, v in samples.items():
             if k.startswith("minutes_per_100k/"):
                 out[f"min_{k}"], out[f"max_{k}"] = round(min(v), 2), round(max(v), 2)
-    for (hidden, recipe_name), delay in settings:
-        suffix = _setting_suffix(hidden, recipe_name, delay)
+    for (hidden, recipe_name), delay, b in settings:
+        suffix = _setting_suffix(hidden, recipe_name, delay) + ("" if b is None else f"/batch{b}")
         if {"single", "multiasync"} <= set(collectors):
             out[f"speedup_multiasync{suffix}"] = round(out[f"minutes_per_100k/single{suffix}"]
                                                        / out[f"minutes_per_100k/multiasync{suffix}"], 3)
@@ -274,7 +277,11 @@ def main() -> None:
                         help="part train: time these recipes of tbc.training.recipes (their env, networks, "
                              "replay and Adam), after FetchPush with each --hiddens size (none by default "
                              "when --recipes is given)")
+    parser.add_argument("--batch-sizes", nargs="+", type=int, default=None,
+                        help="part train: DDPGConfig.batch_size values to time (default: each config's own)")
     args = parser.parse_args()
+    if args.batch_sizes is not None and any(b < 1 for b in args.batch_sizes):
+        parser.error(f"--batch-sizes must be >= 1, got {args.batch_sizes}")
     if args.hiddens is None:
         args.hiddens = [] if args.recipes else [_DEFAULT_HIDDEN]
     tbc.limit_threads(args.learner_threads)
@@ -287,7 +294,8 @@ def main() -> None:
         print(metrics)
     if "train" in args.parts:
         metrics.update(_train_part(args.frames, args.fused_adam, tuple(args.collectors), tuple(args.policy_delays),
-                                   args.train_rounds, tuple(args.hiddens), tuple(args.recipes)))
+                                   args.train_rounds, tuple(args.hiddens), tuple(args.recipes),
+                                   tuple(args.batch_sizes) if args.batch_sizes else (None,)))
     path = write_result(args.name, seeds=[0], metrics=metrics)
     for k, v in metrics.items():
         print(f"{k}: {v}")
