@@ -118,7 +118,8 @@ def main() -> None:
                         rows.append((ep.success, ep.success_any, line, end - np.asarray(spec.goal)[:2]))
                     metrics[f"{key}/success_last"] = float(np.mean([r[0] for r in rows]))
                     metrics[f"{key}/success_any"] = float(np.mean([r[1] for r in rows]))
-                    metrics.update(by_push_direction(key, rows))
+                    if task.startswith("Push"):
+                        metrics.update(by_push_direction(key, rows))
                     print(key, {k[len(key) + 1:]: round(v, 3) for k, v in metrics.items() if k.startswith(key)},
                           f"{time.perf_counter() - t0:.0f} s", flush=True)
     write_result(args.name, seeds=list(seeds), metrics=metrics,
