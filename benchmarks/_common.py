@@ -164,6 +164,9 @@ def add_tracker_arguments(parser: Any) -> None:
     parser.add_argument("--blocked-phases", nargs="*", default=[],
                         help="teacher phases in which the blocked part of its command is added to the student's "
                              "targets (tbc.pipeline.Translator's blocked; e.g. press for the button, push for Push)")
+    parser.add_argument("--retry", action="store_true",
+                        help="the teacher demonstrates a correction when it is done and the student's object is "
+                             "off the goal (tbc.pipeline.Translator's retry; off: the thesis)")
 
 
 def run_jobs(fn: Any, jobs: list, processes: int, *, one_job_per_process: bool = False):

@@ -53,6 +53,8 @@ def main() -> None:
     add_tracker_arguments(parser)
     parser.add_argument("--lambda-cross", type=float, default=0.0,
                         help="weight of the cross-reconstruction loss (SharedSpaceConfig.lambda_cross; 0: the thesis)")
+    parser.add_argument("--offset-weight", type=float, default=1.0,
+                        help="weight of the object-offset features in training (SharedSpaceConfig.offset_weight; 1: the thesis)")
     parser.add_argument("--test-all", action="store_true",
                         help="test every cycle's model on the held-out seeds, not only the selected one")
     parser.add_argument("--name", default="shared_space_cycles", help="results/<name>.json and .png")
@@ -70,6 +72,7 @@ def main() -> None:
     ds = TwinDataset.load(args.twins)
     kind = "restarts" if args.no_realign else "cycles"
     cross = f"_x{args.lambda_cross:g}" if args.lambda_cross else ""
+    cross += f"_ow{args.offset_weight:g}" if args.offset_weight != 1.0 else ""
     out = args.out or args.twins.parent.parent / "zero_shot" / f"{args.twins.name}_{kind}{args.cycles}_e{args.epochs}{cross}.pt"
     out.parent.mkdir(parents=True, exist_ok=True)
     per_cycle: list[dict[str, float]] = []
@@ -83,7 +86,7 @@ def main() -> None:
                                 anchor=args.anchor, hold=args.hold, squeeze_below=args.squeeze_below,
                                 gain=args.gain, feedforward=args.feedforward,
                                 feedforward_source=args.feedforward_source,
-                                blocked_phases=tuple(args.blocked_phases))
+                                blocked_phases=tuple(args.blocked_phases), retry=args.retry)
 
     def score(model) -> float:
         res = {task: translator(task, model).zero_shot(range(args.val_seed, args.val_seed + args.val_episodes))
@@ -95,7 +98,8 @@ def main() -> None:
         return float(np.mean([r["success"] for r in res.values()]))
 
     cfg = SharedSpaceConfig(cycles=args.cycles, epochs_per_cycle=args.epochs, lr=args.lr, seed=args.seed,
-                            realign=not args.no_realign, lambda_cross=args.lambda_cross)
+                            realign=not args.no_realign, lambda_cross=args.lambda_cross,
+                            offset_weight=args.offset_weight)
     res = fit_shared_space(ds, cfg, out_path=out, select_fn=score)
     pair = f"{args.teacher.lower()}_to_{args.student.lower()}"
     metrics: dict[str, float] = {"best_cycle": res.best_cycle}
@@ -129,7 +133,7 @@ def main() -> None:
                         "val_episodes": args.val_episodes, "val_seed": args.val_seed, "anchor": args.anchor,
                         "hold": args.hold, "squeeze_below": args.squeeze_below, "realign": not args.no_realign,
                         "gain": args.gain, "feedforward": args.feedforward, "feedforward_source": args.feedforward_source,
-                        "blocked_phases": list(args.blocked_phases),
+                        "blocked_phases": list(args.blocked_phases), "retry": args.retry,
                         "teacher_kwargs": ds.meta["config"].get("teacher_kwargs", {}),
                         "shared_space": json.loads(json.dumps(cfg.__dict__, default=str))})
     _plot(cycles, per_cycle, ds, best, torch, RESULTS / f"{args.name}.png", [int(i) for i in res.val_episodes[:3]],

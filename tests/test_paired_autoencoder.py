@@ -476,3 +476,39 @@ def test_cross_loss_lowers_the_validation_translation_error():
           f"with cross term {crossed['val_cross_linear']:.4f}")
     assert crossed["val_cross_linear"] < plain["val_cross_linear"]
     assert "train_cross" in crossed and "train_cross" not in plain  # logged only where it is trained
+
+
+def test_feature_weights_scale_each_features_error_in_its_robots_terms():
+    m = _fitted_model()
+    g = torch.Generator().manual_seed(3)
+    s_a, s_b = torch.randn(16, 8, generator=g), torch.randn(16, 10, generator=g)
+    plain = m.loss_standardized(s_a, s_b, lambda_cross=1.0)
+    ones = m.loss_standardized(s_a, s_b, lambda_cross=1.0, weights_a=torch.ones(8), weights_b=torch.ones(10))
+    for a, b in zip(plain, ones, strict=True):
+        torch.testing.assert_close(a, b)
+    w_b = torch.ones(10)
+    w_b[4:7] = 5.0
+    weighted = m.loss_standardized(s_a, s_b, lambda_cross=1.0, weights_b=w_b)
+    with torch.no_grad():
+        err = (m.decoder_b(m.encoder_b(s_b)) - s_b).pow(2)
+        expected = (err.sum(-1) + 4.0 * err[:, 4:7].sum(-1)).mean()
+    torch.testing.assert_close(weighted.recon_b, expected)
+    torch.testing.assert_close(weighted.recon_a, plain.recon_a)  # robot a's terms are untouched
+    assert weighted.cross > plain.cross
+
+
+def test_offset_weight_needs_the_slices_and_checks_them():
+    eps_a, eps_b, *_ = _twin_data(6, seed=2)
+    n_a, n_b = eps_a[0].shape[1], eps_b[0].shape[1]
+    cfg = SharedSpaceConfig(cycles=1, epochs_per_cycle=1, offset_weight=5.0)
+    with pytest.raises(ValueError, match="offset_weight=5.0 needs offset_slices"):
+        train_shared_space(eps_a, eps_b, cfg, progress=False)
+    with pytest.raises(ValueError, match=rf"robot b must satisfy 0 <= start < stop <= {n_b}"):
+        train_shared_space(eps_a, eps_b, cfg, progress=False, offset_slices=((0, 1), (0, n_b + 1)))
+    base = SharedSpaceConfig(cycles=1, epochs_per_cycle=2, seed=0)
+    plain = train_shared_space(eps_a, eps_b, base, progress=False)
+    same = train_shared_space(eps_a, eps_b, base, progress=False, offset_slices=((0, 1), (0, 1)))  # weight 1: ignored
+    torch.testing.assert_close(plain.model.state_dict(), same.model.state_dict())
+    weighted = train_shared_space(eps_a, eps_b, SharedSpaceConfig(cycles=1, epochs_per_cycle=2, seed=0, offset_weight=5.0),
+                                  progress=False, offset_slices=((0, min(2, n_a)), (0, min(2, n_b))))
+    assert weighted.history[0]["train_loss"] > plain.history[0]["train_loss"]  # the weighted terms count more

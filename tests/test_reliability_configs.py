@@ -64,6 +64,8 @@ SHARED_CASES = [
     ({"lr": float("nan")}, ValueError, r"SharedSpaceConfig\.lr must be a positive finite number"),
     ({"lambda_sim": -1.0}, ValueError, r"SharedSpaceConfig\.lambda_sim"),
     ({"lambda_cross": float("inf")}, ValueError, r"SharedSpaceConfig\.lambda_cross must be a non-negative"),
+    ({"offset_weight": 0.0}, ValueError, r"SharedSpaceConfig\.offset_weight must be a positive finite number"),
+    ({"offset_weight": True}, ValueError, r"SharedSpaceConfig\.offset_weight"),
     ({"val_fraction": 1.0}, ValueError, r"SharedSpaceConfig\.val_fraction"),
     ({"hidden": [60, 0]}, ValueError, r"SharedSpaceConfig\.hidden must be a sequence of positive ints"),
     ({"hidden": "60"}, ValueError, r"SharedSpaceConfig\.hidden"),

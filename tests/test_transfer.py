@@ -342,3 +342,55 @@ def test_teacher_path_oracle_one_gripper_push_and_direction_breakdown(monkeypatc
     assert out["k/angle0-30/episodes"] == 1 and out["k/angle0-30/along_median"] == pytest.approx(0.02)
     assert out["k/angle60-90/success_last"] == 0.0 and out["k/angle60-90/along_median"] == pytest.approx(-0.03)
     assert "k/angle30-60/episodes" not in out
+
+
+@pytest.mark.parametrize("robot", ["Fetch", "Hand", "YumiConstrained", "Yumi"])
+def test_object_offset_slice_is_object_minus_the_observed_grasp_point(robot):
+    """Each robot's ``object_offset`` slice holds ``object - grasp point`` (the Hand's: its palm)."""
+    import gymnasium as gym
+
+    from tbc.envs import object_offset_slice
+
+    env = gym.make(f"tbc/{robot}Push-v0")
+    obs, _ = env.reset(seed=1)
+    u = env.unwrapped
+    point = u.robot.palm_pos(u.data) if robot == "Hand" else u.robot.grip_pos(u.data)
+    start, stop = object_offset_slice(robot)
+    np.testing.assert_allclose(obs["observation"][start:stop], obs["achieved_goal"] - point, atol=1e-5)
+    with pytest.raises(ValueError, match="unknown robot 'Baxter'"):
+        object_offset_slice("Baxter")
+
+
+def test_retry_moves_the_teachers_object_to_the_students_when_the_teacher_is_done():
+    """retry=True: in the teacher's hold phase with the student's object off its goal, the teacher's object
+    goes to the student's (table-frame x, y), so the teacher plans a correction."""
+    ae = PairedAutoencoder(28, 36)
+    ae.fit_scalers(torch.randn(64, 28), torch.randn(64, 36))
+    tr = build_translator("tbc/FetchPush-v0", "tbc/YumiConstrainedPush-v0", ae, anchor=True, hold=True, retry=True)
+    tu, su = tr.teacher_env.unwrapped, tr.student_env.unwrapped
+    spec = su.task.sample_spec(np.random.default_rng(3), su.robot)
+    t_obs, _ = tr.teacher_env.reset(seed=3, options={"task": spec})
+    s_obs, _ = tr.student_env.reset(seed=3, options={"task": spec})
+    s_obs = dict(s_obs)
+    s_obs["achieved_goal"] = (su.robot.to_world(np.array([0.07, -0.04, 0.025]))).astype(np.float32)
+    z = tu.robot.to_table(t_obs["achieved_goal"])[2]
+    new = tr._move_teacher_object(s_obs)
+    np.testing.assert_allclose(tu.robot.to_table(new["achieved_goal"]), [0.07, -0.04, z], atol=1e-6)
+    np.testing.assert_allclose(tu.task.object_state(tu.data).velp, 0.0)
+    assert tr._student_off(s_obs) == (np.linalg.norm(s_obs["achieved_goal"] - s_obs["desired_goal"]) > 0.05)
+    # an untrained translation leaves the student's object where it is: the teacher finishes and retries
+    episodes = [tr.run(seed=s) for s in range(3)]
+    assert any(ep.retries > 0 for ep in episodes if "hold" in ep.teacher_phases)
+    plain = build_translator("tbc/FetchPush-v0", "tbc/YumiConstrainedPush-v0", ae, anchor=True, hold=True)
+    assert plain.run(seed=0).retries == 0
+
+
+def test_move_object_checks_its_input():
+    import gymnasium as gym
+
+    env = gym.make("tbc/FetchPush-v0").unwrapped
+    with pytest.raises(RuntimeError, match="call reset"):
+        env.move_object(np.zeros(3))
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"finite \(3,\) table-frame position"):
+        env.move_object(np.array([0.0, np.nan, 0.0]))

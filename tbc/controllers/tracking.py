@@ -15,10 +15,9 @@ _PARTS = {
 }
 
 
-# Per student: the slice of "object position - grasp point" in its observation, and the tracker parts that
-# are positions (moved together when a translation is anchored on the teacher's object, see
-# tbc.pipeline.Translator).
-_OBJECT_REL = {"Fetch": (6, 9), "YumiConstrained": (24, 27)}
+# Per student: the tracker parts that are positions (moved together when a translation is anchored on the
+# teacher's object, see tbc.pipeline.Translator); where "object position - grasp point" sits in each robot's
+# observation is the robot class's ``object_offset`` (tbc.envs.registry.object_offset_slice).
 _POSITION_PARTS = {"Fetch": ("target_grip",),
                    "YumiConstrained": ("target_grasp_centre", "target_left", "target_right")}
 
@@ -31,9 +30,11 @@ def object_anchor_parts(robot: str) -> tuple[tuple[int, int], tuple[str, ...]]:
         >>> object_anchor_parts("YumiConstrained")
         ((24, 27), ('target_grasp_centre', 'target_left', 'target_right'))
     """
-    if robot not in _OBJECT_REL:
-        raise ValueError(f"no tracking controller for robot {robot!r}; available: {sorted(_OBJECT_REL)}")
-    return _OBJECT_REL[robot], _POSITION_PARTS[robot]
+    if robot not in _POSITION_PARTS:
+        raise ValueError(f"no tracking controller for robot {robot!r}; available: {sorted(_POSITION_PARTS)}")
+    from tbc.envs.registry import object_offset_slice
+
+    return object_offset_slice(robot), _POSITION_PARTS[robot]
 
 
 def tracker_parts(robot: str) -> dict[str, tuple[int, int]]:

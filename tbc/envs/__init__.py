@@ -11,7 +11,7 @@ Example:
 
 from tbc.envs.base import ManipulationEnv, goal_distance, sparse_reward
 from tbc.envs.factory import make_env, reward_fn
-from tbc.envs.registry import ENV_IDS, REGISTRY, register_all
+from tbc.envs.registry import ENV_IDS, REGISTRY, object_offset_slice, register_all
 from tbc.envs.robot import ObjectState, Robot
 from tbc.envs.task_spec import TaskSpec, Workspace
 
@@ -27,6 +27,7 @@ __all__ = [
     "Workspace",
     "goal_distance",
     "make_env",
+    "object_offset_slice",
     "register_all",
     "reward_fn",
     "sparse_reward",

@@ -175,6 +175,32 @@ class ManipulationEnv(GoalEnv):
         reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], info))
         return obs, reward, False, bool(unstable), info
 
+    def move_object(self, pos_table: np.ndarray) -> dict[str, np.ndarray]:
+        """Teleport the task object to a table-frame position (orientation kept, velocity zeroed).
+
+        For tools that re-synchronise a simulation with another one (``tbc.pipeline.Translator``'s
+        ``retry``); the episode goes on from the new state. Returns the new observation.
+
+        Example:
+            >>> import gymnasium as gym
+            >>> import numpy as np
+            >>> import tbc.envs
+            >>> env = gym.make("tbc/FetchPush-v0").unwrapped
+            >>> _ = env.reset(seed=0)
+            >>> obs = env.move_object(np.array([0.05, -0.1, 0.025]))
+            >>> np.round(env.robot.to_table(obs["achieved_goal"]), 3).tolist()
+            [0.05, -0.1, 0.025]
+        """
+        if self.task.spec is None:
+            raise RuntimeError("no task yet: call reset() first")
+        pos = np.asarray(pos_table, dtype=np.float64)
+        if pos.shape != (3,) or not np.all(np.isfinite(pos)):
+            raise ValueError(f"pos_table must be a finite (3,) table-frame position, got {np.asarray(pos_table).tolist()}")
+        self.task.move_object(self.data, pos)
+        mujoco.mj_forward(self.model, self.data)
+        self._last_obs = self._get_obs()
+        return {k: v.copy() for k, v in self._last_obs.items()}
+
     def compute_reward(self, achieved_goal, desired_goal, info=None):
         """Batched reward: works on (..., 3) arrays, as HER needs."""
         if self.reward_type == "sparse":

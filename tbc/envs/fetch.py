@@ -57,6 +57,7 @@ class FetchRobot(Robot):
     table_half_size = (0.25, 0.35)
     action_dim = 4
     observation_dim = 25
+    object_offset = (6, 9)
     max_episode_steps = 50
 
     def __init__(self, pos_scale: float = 0.05, start_height: float | tuple[float, float] | None = None) -> None:

@@ -119,6 +119,7 @@ class HandRobot(Robot):
     table_half_size = (0.25, 0.35)
     action_dim = 23
     observation_dim = 75
+    object_offset = (12, 15)
     max_episode_steps = 100
     long_episode_steps = 200
     object_half_size = 0.03

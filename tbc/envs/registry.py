@@ -11,7 +11,7 @@ import gymnasium as gym
 from tbc.envs.base import ManipulationEnv
 from tbc.envs.tasks import ButtonTask, ObjectConfig, PickAndPlaceTask, PlatformTask, PushTask
 
-__all__ = ["ENV_IDS", "EnvEntry", "REGISTRY", "make_manipulation_env", "register_all"]
+__all__ = ["ENV_IDS", "EnvEntry", "REGISTRY", "make_manipulation_env", "object_offset_slice", "register_all"]
 
 # Task name -> (task class, object shape, long episode).
 TASKS: dict[str, tuple[type, str, bool]] = {
@@ -56,6 +56,20 @@ class EnvEntry:
 def _robot_class(name: str) -> type:
     module, cls = ROBOTS[name][0].split(":")
     return getattr(importlib.import_module(module), cls)
+
+
+def object_offset_slice(robot: str) -> tuple[int, int]:
+    """``(start, stop)`` of ``object position - grasp point`` in a robot's observation vector.
+
+    Example:
+        >>> from tbc.envs.registry import object_offset_slice
+        >>> object_offset_slice("Fetch"), object_offset_slice("YumiConstrained")
+        ((6, 9), (24, 27))
+    """
+    if robot not in ROBOTS:
+        raise ValueError(f"unknown robot {robot!r}; valid robots: {sorted(ROBOTS)}")
+    start, stop = _robot_class(robot).object_offset
+    return int(start), int(stop)
 
 
 def make_manipulation_env(robot: str, task: str, robot_kwargs: dict[str, Any] | None = None, **kwargs: Any) -> ManipulationEnv:

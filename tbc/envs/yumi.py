@@ -303,6 +303,7 @@ class YumiConstrainedRobot(_YumiBase):
     rigid_fingers = True
     action_dim = 4
     observation_dim = 33
+    object_offset = (24, 27)
     command_low = np.array([-0.15, -0.18, 0.015])
     """Lower corner of the commanded grasp-centre box (table frame)."""
     command_high = np.array([0.20, 0.18, 0.30])
@@ -424,6 +425,7 @@ class YumiRobot(_YumiBase):
     name = "Yumi"
     action_dim = 16
     observation_dim = 53
+    object_offset = (44, 47)
 
     def __init__(self, joint_step: float = 0.05, max_lead: float = 0.15, joint_speed_scale: float = 1.0) -> None:
         self._set_speed_scale(joint_speed_scale)

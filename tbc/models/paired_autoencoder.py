@@ -22,7 +22,9 @@ i.e. the reconstruction terms are per-element mean squared errors and the simila
 (over the batch) squared Euclidean distance between the two codes. ``cross`` is the per-element error of
 the translation itself (each decoder fed the *other* robot's code of the aligned pair). The thesis trains
 without it (``lambda_cross = 0``, the default); it is computed only when ``lambda_cross > 0`` (otherwise
-:class:`PairedLoss` holds ``cross=None``), so the thesis' loss costs no extra decoder passes.
+:class:`PairedLoss` holds ``cross=None``), so the thesis' loss costs no extra decoder passes. Optional
+per-feature weights multiply each squared error of a robot's features in its ``recon`` and ``cross`` terms
+(``weights_a`` / ``weights_b`` of :meth:`PairedAutoencoder.loss_standardized`; the thesis: none).
 
 Example:
     >>> import torch
@@ -223,6 +225,12 @@ def normalize_layout(
     return out
 
 
+def _squared_error(pred: torch.Tensor, target: torch.Tensor, weights: torch.Tensor | None) -> torch.Tensor:
+    """Batch mean of the (feature-weighted) squared error summed over features."""
+    err = (pred - target).pow(2)
+    return (err if weights is None else err * weights).sum(-1).mean()
+
+
 class PairedAutoencoder(nn.Module):
     """Two autoencoders (robot a, robot b) with a shared latent space, standardisation included.
 
@@ -345,22 +353,25 @@ class PairedAutoencoder(nn.Module):
 
     # ------------------------------------------------------------------ loss
     def loss_standardized(
-        self, s_a: torch.Tensor, s_b: torch.Tensor, *, lambda_sim: float = 2.0, lambda_cross: float = 0.0
+        self, s_a: torch.Tensor, s_b: torch.Tensor, *, lambda_sim: float = 2.0, lambda_cross: float = 0.0,
+        weights_a: torch.Tensor | None = None, weights_b: torch.Tensor | None = None,
     ) -> PairedLoss:
         """Loss of aligned pairs of *standardised* features ``s_a [B, n_a]``, ``s_b [B, n_b]``.
 
-        See the module docstring for the exact definition of each term.
+        See the module docstring for the exact definition of each term. ``weights_a [n_a]`` / ``weights_b
+        [n_b]`` (optional) weight each feature's squared error in every term that reconstructs that robot's
+        features (``recon_*`` and its half of ``cross``); ``None`` is a weight of 1 everywhere.
         """
         z_a = self.encoder_a(s_a)
         z_b = self.encoder_b(s_b)
-        recon_a = (self.decoder_a(z_a) - s_a).pow(2).sum(-1).mean()
-        recon_b = (self.decoder_b(z_b) - s_b).pow(2).sum(-1).mean()
+        recon_a = _squared_error(self.decoder_a(z_a), s_a, weights_a)
+        recon_b = _squared_error(self.decoder_b(z_b), s_b, weights_b)
         sim = (z_a - z_b).pow(2).sum(-1).mean()
         total = recon_a / self.n_a + recon_b / self.n_b + lambda_sim * sim
         if lambda_cross <= 0:
             return PairedLoss(total, recon_a, recon_b, sim)
-        cross = ((self.decoder_b(z_a) - s_b).pow(2).sum(-1).mean() / self.n_b
-                 + (self.decoder_a(z_b) - s_a).pow(2).sum(-1).mean() / self.n_a) / 2
+        cross = (_squared_error(self.decoder_b(z_a), s_b, weights_b) / self.n_b
+                 + _squared_error(self.decoder_a(z_b), s_a, weights_a) / self.n_a) / 2
         return PairedLoss(total + lambda_cross * cross, recon_a, recon_b, sim, cross)
 
     def loss(

@@ -84,6 +84,11 @@ class SharedSpaceConfig:
         lambda_sim: Weight of the latent similarity loss.
         lambda_cross: Weight of the cross-reconstruction loss (each decoder fed the other robot's code of the
             aligned pair; see :mod:`tbc.models.paired_autoencoder`). 0, the thesis' loss, by default.
+        offset_weight: Weight of each robot's object-offset features (``object position - grasp point``,
+            what an object-anchored translation decodes) in every training reconstruction term of that
+            robot (validation losses stay unweighted). 1, the thesis' loss, by default; other values need
+            the slices (``offset_slices`` of :func:`train_shared_space`; :func:`tbc.pipeline.fit_shared_space`
+            passes the robots' own).
         val_fraction: Fraction of episodes held out for validation (at least one episode).
         reinit_each_cycle: Re-initialise parameters (and Adam) at the start of every cycle; if false
             training continues from the previous cycle's weights.
@@ -114,6 +119,7 @@ class SharedSpaceConfig:
     lr: float = 1e-4
     lambda_sim: float = 2.0
     lambda_cross: float = 0.0
+    offset_weight: float = 1.0
     val_fraction: float = 0.2
     reinit_each_cycle: bool = True
     realign: bool = True
@@ -142,6 +148,9 @@ class SharedSpaceConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise bad(name, "a non-negative finite number")
+        v = self.offset_weight
+        if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise bad("offset_weight", "a positive finite number")
         v = self.val_fraction
         if isinstance(v, bool) or not (isinstance(v, (int, float)) and 0 < v < 1):
             raise bad("val_fraction", "in (0, 1)")
@@ -372,6 +381,27 @@ def _load_checkpoint(path: Path, identity: dict[str, Any], cycles: int) -> dict[
 # ----------------------------------------------------------------------------------------------------
 # training
 # ----------------------------------------------------------------------------------------------------
+def _offset_weights(weight: float, slices: Any, n_a: int, n_b: int) -> tuple[torch.Tensor | None, torch.Tensor | None]:
+    """Per-feature loss weights of both robots: ``weight`` on each object-offset slice, 1 elsewhere."""
+    if weight == 1.0:
+        return None, None
+    if slices is None:
+        raise ValueError(f"SharedSpaceConfig.offset_weight={weight!r} needs offset_slices (where each robot's "
+                         "object-offset features are); tbc.pipeline.fit_shared_space passes the robots' own")
+    out = []
+    for name, sl, n in (("a", slices[0], n_a), ("b", slices[1], n_b)):
+        try:
+            start, stop = (int(v) for v in sl)
+        except (TypeError, ValueError):
+            raise ValueError(f"offset_slices[{name!r}] must be (start, stop), got {sl!r}") from None
+        if not 0 <= start < stop <= n:
+            raise ValueError(f"offset_slices of robot {name} must satisfy 0 <= start < stop <= {n}, got {sl!r}")
+        w = torch.ones(n)
+        w[start:stop] = float(weight)
+        out.append(w)
+    return out[0], out[1]
+
+
 def train_shared_space(
     episodes_a: Sequence[np.ndarray],
     episodes_b: Sequence[np.ndarray],
@@ -383,6 +413,7 @@ def train_shared_space(
     checkpoint_path: str | os.PathLike | None = None,
     progress: bool = True,
     initial_paths: Sequence[np.ndarray] | None = None,
+    offset_slices: tuple[tuple[int, int], tuple[int, int]] | None = None,
 ) -> SharedSpaceResult:
     """Learn the shared feature space from twin episodes (see the module docstring for the procedure).
 
@@ -402,6 +433,9 @@ def train_shared_space(
         progress: Show a tqdm progress bar over epochs.
         initial_paths: One warping path per episode pair (``[k, 2]``, from ``(0, 0)`` to the two
             episodes' last steps), required by ``initial_alignment="phases"`` and refused otherwise.
+        offset_slices: ``((start, stop) of robot a, (start, stop) of robot b)``: where each robot's
+            object-offset features sit in its feature vector, weighted ``config.offset_weight`` in training;
+            required when that weight is not 1.
 
     Returns:
         A :class:`SharedSpaceResult`; the same seed and data give the same result.
@@ -451,6 +485,7 @@ def train_shared_space(
         layout=layout,
     )
     model.fit_scalers(np.concatenate(tr_a), np.concatenate(tr_b))
+    weights_a, weights_b = _offset_weights(cfg.offset_weight, offset_slices, model.n_a, model.n_b)
     train, val = _Split(model, tr_a, tr_b), _Split(model, va_a, va_b)
     train_paths = train.linear_paths
     if (initial_paths is not None) != (cfg.initial_alignment == "phases"):
@@ -517,7 +552,7 @@ def train_shared_space(
                     sel = order[start : start + cfg.batch_size]
                     terms = model.loss_standardized(
                         train.s_a[ia[sel]], train.s_b[ib[sel]], lambda_sim=cfg.lambda_sim,
-                        lambda_cross=cfg.lambda_cross,
+                        lambda_cross=cfg.lambda_cross, weights_a=weights_a, weights_b=weights_b,
                     )
                     optimizer.zero_grad(set_to_none=True)
                     terms.total.backward()

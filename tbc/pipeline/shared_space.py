@@ -18,7 +18,9 @@ def fit_shared_space(dataset: TwinDataset | str | Path, config: SharedSpaceConfi
                      checkpoint_path: str | Path | None = None, progress: bool = True) -> SharedSpaceResult:
     """Train the paired autoencoders on a twin dataset's ``observation ⊕ desired_goal`` features.
 
-    The model's layout records both robots and feature sizes, so loading it later checks them.
+    The model's layout records both robots and feature sizes, so loading it later checks them. The robots'
+    object-offset slices (:func:`tbc.envs.registry.object_offset_slice`) go to :func:`train_shared_space`
+    for ``config.offset_weight``.
 
     With ``out_path`` the training is resumable: a checkpoint ``<out_path>.ckpt`` (or ``checkpoint_path``)
     is written after every cycle, a killed run called again with the same arguments continues at the
@@ -60,8 +62,12 @@ def fit_shared_space(dataset: TwinDataset | str | Path, config: SharedSpaceConfi
     paths = None
     if config is not None and config.initial_alignment == "phases":
         paths = twin_phase_paths(ds)
+    from tbc.envs.registry import object_offset_slice
+
+    slices = (object_offset_slice(robots["teacher"]["robot"]), object_offset_slice(robots["student"]["robot"]))
     res = train_shared_space(eps_a, eps_b, config, layout=layout, select_fn=select_fn, history_path=history,
-                             checkpoint_path=checkpoint_path, progress=progress, initial_paths=paths)
+                             checkpoint_path=checkpoint_path, progress=progress, initial_paths=paths,
+                             offset_slices=slices)
     if out_path is not None:
         res.model.save(out_path)
         if checkpoint_path is not None:

@@ -29,6 +29,7 @@ class TranslatedEpisode:
         min_grip_object_distance: Closest approach of the student's grasp point to the object.
         teacher_phases: The scripted teacher's phase at each student step (empty for a teacher without
             phases).
+        retries: How often the teacher's object was moved to the student's (``retry`` of :class:`Translator`).
     """
 
     success: bool
@@ -37,6 +38,7 @@ class TranslatedEpisode:
     min_grip_object_distance: float
     success_any: bool = False
     teacher_phases: list[str] = field(default_factory=list)
+    retries: int = 0
 
 
 class Translator:
@@ -78,6 +80,12 @@ class Translator:
             displacement the teacher's grip point made in its last env step (a vector, the same in both
             scenes), which a translation does not blur. Zero on the first step, once the teacher is done and
             while the targets are held.
+        retry: Close the loop once the teacher is done: whenever the teacher is in its ``"hold"`` phase while
+            the student's object is not within the student env's ``distance_threshold`` of its goal, the
+            teacher's object is moved (table-frame x and y; its height and orientation kept) to where the
+            student's object is, so the scripted teacher plans and demonstrates the correction, which the
+            student then tracks. The teacher acts on the student's outcome, not on its own: off by default
+            (the thesis runs the two simulators independently); needs a teacher with a ``"hold"`` phase.
 
     Example:
         See :func:`build_translator`.
@@ -88,7 +96,7 @@ class Translator:
                  hold: tuple[tuple[str, ...], tuple[str, ...]] | None = None,
                  parked_at_start: bool = False,
                  blocked: tuple[tuple[str, ...], tuple[str, ...]] | None = None,
-                 feedforward_source: str = "target") -> None:
+                 feedforward_source: str = "target", retry: bool = False) -> None:
         if feedforward_source not in ("target", "teacher"):
             raise ValueError(f"feedforward_source must be 'target' or 'teacher', got {feedforward_source!r}")
         self.feedforward_source = feedforward_source
@@ -114,6 +122,10 @@ class Translator:
                 raise ValueError(f"blocked needs a teacher whose actions are Cartesian displacements; "
                                  f"{type(t_robot).__name__} has no commanded_displacement")
         self.blocked = blocked
+        if retry and "hold" not in getattr(teacher, "phases", ()):
+            raise ValueError(f"retry needs a teacher with a 'hold' phase; {type(teacher).__name__} has "
+                             f"{list(getattr(teacher, 'phases', ()))}")
+        self.retry = bool(retry)
 
     def _parked(self, env: Any) -> bool:
         """Whether ``parked_at_start`` is on and the object of ``env`` (teacher or student) still waits parked."""
@@ -154,12 +166,15 @@ class Translator:
         held: dict[str, torch.Tensor] | None = None  # targets kept while the teacher holds
         previous: dict[str, torch.Tensor] | None = None
         last_target: torch.Tensor | None = None  # the tracker's position target of the last step
+        retries = 0
         while not s_done:
             # the teacher moves first; the student tracks the translation of the state it reached
             residual, t_moved = None, None
             if not t_done:
                 tu = t_env.unwrapped
                 t_grip = tu.robot.grip_pos(tu.data).copy()
+                if self.retry and not first and self.teacher.phase(0) == "hold" and self._student_off(s_obs):
+                    t_obs, retries = self._move_teacher_object(s_obs), retries + 1
                 t_action = self.teacher.act(t_obs, first=first)
                 t_obs, _, t_term, t_trunc, _ = t_env.step(t_action)
                 t_done = t_term or t_trunc
@@ -209,7 +224,19 @@ class Translator:
             rows.append((s_obs, action, reward, next_obs, bool(s_term), bool(s_done)))
             s_obs, first = next_obs, False
         return TranslatedEpisode(bool(info["is_success"]), len(rows), _to_transitions(rows), closest, any_success,
-                                 phases)
+                                 phases, retries)
+
+    def _student_off(self, s_obs: dict[str, np.ndarray]) -> bool:
+        """Whether the student's object is outside its env's success radius of the goal."""
+        gap = np.linalg.norm(np.asarray(s_obs["achieved_goal"]) - np.asarray(s_obs["desired_goal"]))
+        return bool(gap > self.student_env.unwrapped.distance_threshold)
+
+    def _move_teacher_object(self, s_obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """``retry``: the teacher's object to the student's object's table-frame x, y; the new teacher observation."""
+        tu, su = self.teacher_env.unwrapped, self.student_env.unwrapped
+        pos = tu.robot.to_table(tu.task.object_state(tu.data).pos)
+        pos[:2] = su.robot.to_table(np.asarray(s_obs["achieved_goal"], dtype=np.float64))[:2]
+        return tu.move_object(pos)
 
     def _anchor_on_teacher_object(self, td_s: TensorDict, t_obs: dict[str, np.ndarray]) -> None:
         rel_key, position_keys = self.anchor
@@ -264,7 +291,7 @@ def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: floa
                      anchor: bool = False, hold: bool = False, squeeze_below: float | None = None,
                      parked_at_start: bool = False, press_dwell: int = 0, press_lift: float = 0.0,
                      blocked_phases: tuple[str, ...] = (), feedforward: float = 0.0,
-                     feedforward_source: str = "target") -> Translator:
+                     feedforward_source: str = "target", retry: bool = False) -> Translator:
     """A :class:`Translator` for two env ids and a trained paired autoencoder (teacher = robot a).
 
     ``gain`` overrides the tracking controller's default gain; ``anchor=True`` makes the translation
@@ -279,7 +306,8 @@ def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: floa
     position targets in those phases (``blocked`` of :class:`Translator`); ``feedforward`` adds that
     many times the position target's last step to the tracker's command (velocity feed-forward, see
     :class:`~tbc.controllers.tracking.YumiConstrainedTracker`; 0: the thesis' P-controller), that step taken
-    from ``feedforward_source`` (``"target"`` or ``"teacher"``, see :class:`Translator`).
+    from ``feedforward_source`` (``"target"`` or ``"teacher"``, see :class:`Translator`); ``retry=True`` has the
+    teacher demonstrate a correction when it is done and the student is not (see :class:`Translator`).
 
     Example:
         >>> import torch
@@ -328,4 +356,5 @@ def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: floa
     hold_spec = (("hold",), tuple(tracker_parts(robot))) if hold else None
     blocked_spec = (tuple(blocked_phases), object_anchor_parts(robot)[1]) if blocked_phases else None
     return Translator(teacher_env, teacher, student_env, decode, tracker, anchor=anchor_spec, hold=hold_spec,
-                      parked_at_start=parked_at_start, blocked=blocked_spec, feedforward_source=feedforward_source)
+                      parked_at_start=parked_at_start, blocked=blocked_spec, feedforward_source=feedforward_source,
+                      retry=retry)

@@ -170,6 +170,11 @@ class Task:
         data.qpos[q + 3 : q + 7] = quat
         data.qvel[self._obj_qvel : self._obj_qvel + 6] = 0.0
 
+    def move_object(self, data: mujoco.MjData, pos_table: np.ndarray) -> None:
+        """Teleport the object to a table-frame position, keeping its orientation, with zero velocity."""
+        q = self._obj_qpos
+        self.place_object(data, pos_table, data.qpos[q + 3 : q + 7].copy())
+
     # -- per step ----------------------------------------------------------------------------
     def after_step(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         """Variant logic run after each env step (button release, ...)."""
