@@ -35,6 +35,11 @@ def main(argv: list[str] | None = None) -> dict:
                              "--feedforward-source teacher is the best measured Push tracker)")
     parser.add_argument("--feedforward-source", choices=("target", "teacher"), default="target",
                         help="what is fed forward: the target's change, or the teacher's grip displacement")
+    parser.add_argument("--retry", action="store_true",
+                        help="the teacher demonstrates a correction when it is done and the student is not")
+    parser.add_argument("--pusher-gap", type=float, default=None,
+                        help="YuMi pushes with one gripper, the other this far along y (m; 0.18 is the best measured "
+                             "Push setting with --retry and a model trained with offset_weight=5)")
     parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--quick", action="store_true", help="5 episodes")
     args = parser.parse_args(argv)
@@ -62,7 +67,8 @@ def main(argv: list[str] | None = None) -> dict:
                                source=str(args.model))
         tr = build_translator(teacher_id, student_id, model, gain=args.gain, anchor=args.anchor, hold=args.hold,
                               squeeze_below=args.squeeze_below, feedforward=args.feedforward,
-                              feedforward_source=args.feedforward_source)
+                              feedforward_source=args.feedforward_source, retry=args.retry,
+                              pusher_gap=args.pusher_gap)
     except (FileNotFoundError, ValueError) as err:
         parser.error(f"--model: {err}")
     n_a = tr.teacher_env.unwrapped.robot.observation_dim + 3

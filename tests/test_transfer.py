@@ -394,3 +394,26 @@ def test_move_object_checks_its_input():
     env.reset(seed=0)
     with pytest.raises(ValueError, match=r"finite \(3,\) table-frame position"):
         env.move_object(np.array([0.0, np.nan, 0.0]))
+
+
+def test_pusher_gap_puts_one_gripper_on_the_decoded_grasp_point():
+    ae = PairedAutoencoder(28, 36)
+    ae.fit_scalers(torch.randn(64, 28), torch.randn(64, 36))
+    tr = build_translator("tbc/FetchPush-v0", "tbc/YumiConstrainedPush-v0", ae, anchor=True, pusher_gap=0.18)
+    point = torch.tensor([[0.1, 0.2, 0.45]])
+    for side, pusher in ((1.0, "target_right"), (-1.0, "target_left")):
+        td = TensorDict({"target_grasp_centre": point.clone(), "target_left": point.clone(),
+                         "target_right": point.clone()}, [1])
+        tr._place_pusher(td, side)
+        torch.testing.assert_close(td[pusher], point)  # the pusher on the decoded point
+        other = "target_left" if pusher == "target_right" else "target_right"
+        torch.testing.assert_close(td[other] - td[pusher], torch.tensor([[0.0, side * 0.18, 0.0]]))
+        torch.testing.assert_close(td["target_grasp_centre"], (td["target_left"] + td["target_right"]) / 2)
+    ep = tr.run(seed=0)
+    assert ep.steps == 50
+    with pytest.raises(ValueError, match=r"pusher_gap must be None or a gap in \(0.05, 0.2\) m, got 0.5"):
+        build_translator("tbc/FetchPush-v0", "tbc/YumiConstrainedPush-v0", ae, pusher_gap=0.5)
+    fetch_ae = PairedAutoencoder(28, 28)
+    fetch_ae.fit_scalers(torch.randn(64, 28), torch.randn(64, 28))
+    with pytest.raises(ValueError, match="pusher_gap is an option of YumiConstrained students, not of 'Fetch'"):
+        build_translator("tbc/FetchPush-v0", "tbc/FetchPushSphere-v0", fetch_ae, pusher_gap=0.18)

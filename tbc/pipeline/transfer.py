@@ -86,6 +86,11 @@ class Translator:
             student's object is, so the scripted teacher plans and demonstrates the correction, which the
             student then tracks. The teacher acts on the student's outcome, not on its own: off by default
             (the thesis runs the two simulators independently); needs a teacher with a ``"hold"`` phase.
+        pusher_gap: ``None`` (the decoded grippers, the thesis) or a gap in metres, for a YuMi-constrained
+            student on push tasks: one gripper goes on the decoded grasp point (where a one-fingered pusher
+            such as Fetch's gripper is) and the other ``pusher_gap`` m away along y, on the side towards which
+            the object has to move in y (chosen once per episode from the student's start and goal). The
+            grasp centre lies ``pusher_gap / 2`` beside the decoded one.
 
     Example:
         See :func:`build_translator`.
@@ -96,7 +101,8 @@ class Translator:
                  hold: tuple[tuple[str, ...], tuple[str, ...]] | None = None,
                  parked_at_start: bool = False,
                  blocked: tuple[tuple[str, ...], tuple[str, ...]] | None = None,
-                 feedforward_source: str = "target", retry: bool = False) -> None:
+                 feedforward_source: str = "target", retry: bool = False,
+                 pusher_gap: float | None = None) -> None:
         if feedforward_source not in ("target", "teacher"):
             raise ValueError(f"feedforward_source must be 'target' or 'teacher', got {feedforward_source!r}")
         self.feedforward_source = feedforward_source
@@ -126,6 +132,16 @@ class Translator:
             raise ValueError(f"retry needs a teacher with a 'hold' phase; {type(teacher).__name__} has "
                              f"{list(getattr(teacher, 'phases', ()))}")
         self.retry = bool(retry)
+        if pusher_gap is not None:
+            from tbc.controllers.diff_ik import GAP_RANGE
+
+            if student_env.unwrapped.robot.name != "YumiConstrained":
+                raise ValueError(f"pusher_gap is an option of YumiConstrained students, not of "
+                                 f"{student_env.unwrapped.robot.name!r}")
+            if isinstance(pusher_gap, bool) or not (isinstance(pusher_gap, (int, float))
+                                                    and GAP_RANGE[0] <= pusher_gap <= GAP_RANGE[1]):
+                raise ValueError(f"pusher_gap must be None or a gap in {GAP_RANGE} m, got {pusher_gap!r}")
+        self.pusher_gap = None if pusher_gap is None else float(pusher_gap)
 
     def _parked(self, env: Any) -> bool:
         """Whether ``parked_at_start`` is on and the object of ``env`` (teacher or student) still waits parked."""
@@ -167,6 +183,7 @@ class Translator:
         previous: dict[str, torch.Tensor] | None = None
         last_target: torch.Tensor | None = None  # the tracker's position target of the last step
         retries = 0
+        side = 1.0 if s_obs["desired_goal"][1] >= s_obs["achieved_goal"][1] else -1.0  # pusher_gap's side
         while not s_done:
             # the teacher moves first; the student tracks the translation of the state it reached
             residual, t_moved = None, None
@@ -216,6 +233,8 @@ class Translator:
                     step = torch.zeros_like(target) if last_target is None else target - last_target
                 td_s.set(self.tracker.step_key, step)
                 last_target = target
+            if self.pusher_gap is not None:
+                self._place_pusher(td_s, side)
             action = self.tracker(td_s)["action"][0].numpy().astype(np.float32)
             next_obs, reward, s_term, s_trunc, info = s_env.step(action)
             closest = min(closest, float(np.linalg.norm(robot.grip_pos(s_env.unwrapped.data) - next_obs["achieved_goal"])))
@@ -225,6 +244,16 @@ class Translator:
             s_obs, first = next_obs, False
         return TranslatedEpisode(bool(info["is_success"]), len(rows), _to_transitions(rows), closest, any_success,
                                  phases, retries)
+
+    def _place_pusher(self, td_s: TensorDict, side: float) -> None:
+        """``pusher_gap``: one gripper on the decoded grasp point, the other ``pusher_gap`` beside it along y."""
+        from tbc.controllers.diff_ik import constrained_gripper_targets
+
+        centre = td_s.get("target_grasp_centre")[0].numpy().astype(np.float64)
+        centre = centre + np.array([0.0, side * self.pusher_gap / 2, 0.0])
+        left, right = constrained_gripper_targets(centre, self.pusher_gap)
+        for key, value in (("target_grasp_centre", centre), ("target_left", left), ("target_right", right)):
+            td_s.set(key, torch.as_tensor(value, dtype=torch.float32).reshape(1, 3))
 
     def _student_off(self, s_obs: dict[str, np.ndarray]) -> bool:
         """Whether the student's object is outside its env's success radius of the goal."""
@@ -291,7 +320,8 @@ def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: floa
                      anchor: bool = False, hold: bool = False, squeeze_below: float | None = None,
                      parked_at_start: bool = False, press_dwell: int = 0, press_lift: float = 0.0,
                      blocked_phases: tuple[str, ...] = (), feedforward: float = 0.0,
-                     feedforward_source: str = "target", retry: bool = False) -> Translator:
+                     feedforward_source: str = "target", retry: bool = False,
+                     pusher_gap: float | None = None) -> Translator:
     """A :class:`Translator` for two env ids and a trained paired autoencoder (teacher = robot a).
 
     ``gain`` overrides the tracking controller's default gain; ``anchor=True`` makes the translation
@@ -307,7 +337,8 @@ def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: floa
     many times the position target's last step to the tracker's command (velocity feed-forward, see
     :class:`~tbc.controllers.tracking.YumiConstrainedTracker`; 0: the thesis' P-controller), that step taken
     from ``feedforward_source`` (``"target"`` or ``"teacher"``, see :class:`Translator`); ``retry=True`` has the
-    teacher demonstrate a correction when it is done and the student is not (see :class:`Translator`).
+    teacher demonstrate a correction when it is done and the student is not, and ``pusher_gap`` has a
+    YuMi-constrained student push with one gripper (both: see :class:`Translator`).
 
     Example:
         >>> import torch
@@ -357,4 +388,4 @@ def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: floa
     blocked_spec = (tuple(blocked_phases), object_anchor_parts(robot)[1]) if blocked_phases else None
     return Translator(teacher_env, teacher, student_env, decode, tracker, anchor=anchor_spec, hold=hold_spec,
                       parked_at_start=parked_at_start, blocked=blocked_spec, feedforward_source=feedforward_source,
-                      retry=retry)
+                      retry=retry, pusher_gap=pusher_gap)
