@@ -48,7 +48,7 @@ def _task_root(teacher: str, student: str, task: str) -> Path:
 def _translator(teacher: str, student: str, task: str, model_path, translation: dict):
     """The translator of the demos and the guided episodes: ``translation`` holds ``anchor``, ``hold``,
     ``squeeze_below``, ``teacher_task`` (the teacher's own task, default ``task``) and, where set, the press
-    options, ``feedforward`` and ``gain``."""
+    options, ``feedforward``, ``gain``, ``retry`` and ``pusher_gap``."""
     from tbc.models import PairedAutoencoder
     from tbc.pipeline import build_translator
 
@@ -365,6 +365,10 @@ def main() -> None:
             translation["feedforward_source"] = args.feedforward_source
         if args.gain is not None:
             translation["gain"] = args.gain
+        if args.retry:
+            translation["retry"] = True
+        if args.pusher_gap is not None:
+            translation["pusher_gap"] = args.pusher_gap
         for task in args.tasks if "tbc" in args.kinds else []:
             if not args.demo_set.startswith("demos"):
                 parser.error(f"--demo-set must start with 'demos', got {args.demo_set!r}")

@@ -81,6 +81,9 @@ def main() -> None:
     key = f"{args.teacher.lower()}_to_{args.student.lower()}/{args.task.lower()}"
     metrics = {f"{key}/{k}": v for k, v in sorted(counts.items())}
     metrics[f"{key}/success_last"] = counts.get("success", 0) / args.episodes
+    metrics[f"{key}/success_any"] = float(np.mean([ep.success_any for ep in episodes]))
+    if args.retry:
+        metrics[f"{key}/retried_episodes"] = sum(ep.retries > 0 for ep in episodes)
     if args.task.startswith("Push"):  # per push direction (world-frame vectors: the same in the table frame)
         rows = []
         for ep in episodes:
