@@ -45,9 +45,7 @@ class Robot(ABC):
         table_half_size: Half extents (x, y) of the table top.
         action_dim: Size of the action vector (all actions live in [-1, 1]).
         observation_dim: Size of the robot-specific observation vector.
-        object_offset: ``(start, stop)`` of ``object position - grasp point`` (world frame, metres) in the
-            observation vector (what an object-anchored translation decodes; see
-            :func:`tbc.envs.registry.object_offset_slice`).
+        object_offset: Slice ``(start, stop)`` of ``object - grasp point`` in the observation vector.
         max_episode_steps: Default episode length.
         long_episode_steps: Episode length of the button and platform tasks.
         object_half_size: Half edge of this robot's cube (spheres have radius 0.025).
