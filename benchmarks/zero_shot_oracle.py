@@ -53,11 +53,10 @@ class TeacherPathOracle:
         self.parts = tracker_parts(self.student.name)
 
     def __call__(self, td: TensorDictBase) -> TensorDictBase:
-        from tbc.controllers.diff_ik import constrained_gripper_targets
+        from tbc.controllers.diff_ik import pusher_gripper_targets
 
         grip = self.teacher.grip_pos(self.teacher_env.unwrapped.data)
-        centre = self.student.to_world(self.teacher.to_table(grip)) + np.array([0.0, self.side * self.gap / 2, 0.0])
-        left, right = constrained_gripper_targets(centre, self.gap)
+        centre, left, right = pusher_gripper_targets(self.student.to_world(self.teacher.to_table(grip)), self.gap, self.side)
         for key, value in (("target_grasp_centre", centre), ("target_left", left), ("target_right", right)):
             td.set(key, torch.as_tensor(value, dtype=torch.float32).reshape(1, 3))
         return td

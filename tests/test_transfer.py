@@ -411,6 +411,10 @@ def test_pusher_gap_puts_one_gripper_on_the_decoded_grasp_point():
         torch.testing.assert_close(td["target_grasp_centre"], (td["target_left"] + td["target_right"]) / 2)
     ep = tr.run(seed=0)
     assert ep.steps == 50
+    from tbc.controllers.diff_ik import pusher_gripper_targets
+
+    with pytest.raises(ValueError, match="side must be -1, 0 or"):
+        pusher_gripper_targets([0.0, 0.0, 0.0], 0.1, 0.5)
     with pytest.raises(ValueError, match=r"pusher_gap must be None or a gap in \(0.05, 0.2\) m, got 0.5"):
         build_translator("tbc/FetchPush-v0", "tbc/YumiConstrainedPush-v0", ae, pusher_gap=0.5)
     fetch_ae = PairedAutoencoder(28, 28)

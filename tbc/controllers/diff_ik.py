@@ -56,6 +56,7 @@ __all__ = [
     "GAP_RANGE",
     "TILT",
     "constrained_gripper_targets",
+    "pusher_gripper_targets",
     "make_yumi_ik",
 ]
 
@@ -126,6 +127,27 @@ def constrained_gripper_targets(
         raise ValueError(f"gap must be a finite non-negative distance in metres, got {gap!r}")
     offset = np.array([0.0, 0.5 * gap, 0.0])
     return centre + offset, centre - offset
+
+
+def pusher_gripper_targets(
+    point: Sequence[float] | np.ndarray, gap: float, side: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Grasp-centre, left and right targets of a one-gripper push: one gripper on ``point``, the other ``gap`` away.
+
+    ``side`` = +1 puts the right gripper on ``point`` (the left one ``gap`` towards +y: pushing towards +y),
+    -1 the left one; 0 centres the pair on ``point`` (:func:`constrained_gripper_targets`).
+
+    Example:
+        >>> from tbc.controllers.diff_ik import pusher_gripper_targets
+        >>> centre, left, right = pusher_gripper_targets([0.1, 0.0, 0.05], 0.1, 1.0)
+        >>> centre.tolist(), right.tolist()
+        ([0.1, 0.05, 0.05], [0.1, 0.0, 0.05])
+    """
+    if side not in (-1.0, 0.0, 1.0):
+        raise ValueError(f"side must be -1, 0 or +1, got {side!r}")
+    centre = np.asarray(point, dtype=float) + np.array([0.0, side * float(gap) / 2, 0.0])
+    left, right = constrained_gripper_targets(centre, gap)
+    return centre, left, right
 
 
 class DifferentialIK:

@@ -247,11 +247,10 @@ class Translator:
 
     def _place_pusher(self, td_s: TensorDict, side: float) -> None:
         """``pusher_gap``: one gripper on the decoded grasp point, the other ``pusher_gap`` beside it along y."""
-        from tbc.controllers.diff_ik import constrained_gripper_targets
+        from tbc.controllers.diff_ik import pusher_gripper_targets
 
-        centre = td_s.get("target_grasp_centre")[0].numpy().astype(np.float64)
-        centre = centre + np.array([0.0, side * self.pusher_gap / 2, 0.0])
-        left, right = constrained_gripper_targets(centre, self.pusher_gap)
+        point = td_s.get("target_grasp_centre")[0].numpy().astype(np.float64)
+        centre, left, right = pusher_gripper_targets(point, self.pusher_gap, side)
         for key, value in (("target_grasp_centre", centre), ("target_left", left), ("target_right", right)):
             td_s.set(key, torch.as_tensor(value, dtype=torch.float32).reshape(1, 3))
 
