@@ -14,7 +14,9 @@ the demos' student steps). Variants (all with the BC weight annealed as a 150 k-
 * ``bc_pre3000_noqf_bc10_dher0`` — the last, with the demo rows never HER-relabelled (``demo_her_ratio=0``:
   each demo action is cloned for the goal it was taken for; the others relabel 80 % of the demo rows, as
   the agent's buffer);
-* ``bc_pre10000_noqf_bc10`` — ``bc_pre3000_noqf_bc10`` with 10 000 pre-training updates.
+* ``bc_pre10000_noqf_bc10`` — ``bc_pre3000_noqf_bc10`` with 10 000 pre-training updates;
+* ``bc_pre10000_noqf_bc10_dher0`` / ``bc_pre30000_noqf_bc10_dher0`` — ``bc_pre3000_noqf_bc10_dher0`` with
+  10 000 or 30 000 pre-training updates.
 
 ``--keep-success`` keeps only the demo episodes that succeed at their last step (label suffix
 ``_success``). ``--online-frames 100 --eval-every 100`` measures the pre-trained policy (first point) and
@@ -50,6 +52,10 @@ VARIANTS = {
     "bc_pre3000_noqf_bc10_dher0": {"pretrain_actor": "bc", "pretrain_updates": 3000, "q_filter": False,
                                    "bc_coef": 10.0, "demo_her_ratio": 0.0},
     "bc_pre10000_noqf_bc10": {"pretrain_actor": "bc", "pretrain_updates": 10000, "q_filter": False, "bc_coef": 10.0},
+    "bc_pre10000_noqf_bc10_dher0": {"pretrain_actor": "bc", "pretrain_updates": 10000, "q_filter": False,
+                                    "bc_coef": 10.0, "demo_her_ratio": 0.0},
+    "bc_pre30000_noqf_bc10_dher0": {"pretrain_actor": "bc", "pretrain_updates": 30000, "q_filter": False,
+                                    "bc_coef": 10.0, "demo_her_ratio": 0.0},
 }
 
 

@@ -44,18 +44,22 @@ class TeacherPathOracle:
 
     side = 0.0
 
-    def __init__(self, teacher_env, student_env, gap: float) -> None:
+    def __init__(self, teacher_env, student_env, gap: float, pusher_of=None) -> None:
         from tbc.controllers.tracking import tracker_parts
 
         self.teacher, self.student = teacher_env.unwrapped.robot, student_env.unwrapped.robot
         self.teacher_env = teacher_env
         self.gap = float(gap)
         self.parts = tracker_parts(self.student.name)
+        self.pusher_of = pusher_of  # a teacher with ``pusher_point``: follow that instead of the grip point
 
     def __call__(self, td: TensorDictBase) -> TensorDictBase:
         from tbc.controllers.diff_ik import pusher_gripper_targets
 
-        grip = self.teacher.grip_pos(self.teacher_env.unwrapped.data)
+        if self.pusher_of is not None:
+            grip = self.pusher_of.pusher_point(td.get("observation")[0].numpy(), td.get("desired_goal")[0].numpy())
+        else:
+            grip = self.teacher.grip_pos(self.teacher_env.unwrapped.data)
         centre, left, right = pusher_gripper_targets(self.student.to_world(self.teacher.to_table(grip)), self.gap, self.side)
         for key, value in (("target_grasp_centre", centre), ("target_left", left), ("target_right", right)):
             td.set(key, torch.as_tensor(value, dtype=torch.float32).reshape(1, 3))
@@ -72,6 +76,8 @@ def main() -> None:
     parser.add_argument("--gap", type=float, default=0.05, help="the student's gripper gap (m), held fixed")
     parser.add_argument("--pusher-gaps", type=float, nargs="*", default=[],
                         help="also run one-gripper pushes with these gaps (m) between the pusher and the idle gripper")
+    parser.add_argument("--teacher-point", choices=["grip", "pusher"], default="grip",
+                        help="what the student follows: the teacher's grip point, or (Hand) its pushing fingertips")
     parser.add_argument("--no-hold", action="store_true", help="follow the teacher through its 'hold' phase")
     parser.add_argument("--episodes", type=int, default=300)
     parser.add_argument("--eval-seed", type=int, default=9_000_000,
@@ -99,12 +105,16 @@ def main() -> None:
         teacher_env, student_env = gym.make(f"tbc/{args.teacher}{task}-v0"), gym.make(f"tbc/{args.student}{task}-v0")
         hold = None if args.no_hold else (("hold",), tuple(tracker_parts(args.student)))
         for pusher in [None, *args.pusher_gaps]:
-            oracle = TeacherPathOracle(teacher_env, student_env, args.gap if pusher is None else pusher)
             for ff in args.feedforwards:
                 for gain in args.gains:
                     t0 = time.perf_counter()
+                    teacher = make_teacher(teacher_env)
+                    if args.teacher_point == "pusher" and not hasattr(teacher, "pusher_point"):
+                        parser.error(f"--teacher-point pusher: {type(teacher).__name__} has no pusher_point")
+                    oracle = TeacherPathOracle(teacher_env, student_env, args.gap if pusher is None else pusher,
+                                               teacher if args.teacher_point == "pusher" else None)
                     tracker = YumiConstrainedTracker(gain=gain, feedforward=ff)
-                    tr = Translator(teacher_env, make_teacher(teacher_env), student_env, oracle, tracker, hold=hold)
+                    tr = Translator(teacher_env, teacher, student_env, oracle, tracker, hold=hold)
                     key = f"oracle/{pair}/{task.lower()}/ff{ff:g}_gain{gain:g}" + ("" if pusher is None else f"_pusher{pusher:g}")
                     rows = []
                     for seed in seeds:
@@ -124,7 +134,7 @@ def main() -> None:
     write_result(args.name, seeds=list(seeds), metrics=metrics,
                  extra={"episodes": args.episodes, "eval_seed": args.eval_seed, "gap": args.gap,
                         "pusher_gaps": args.pusher_gaps,
-                        "hold": not args.no_hold, "teacher": args.teacher, "student": args.student})
+                        "hold": not args.no_hold, "teacher_point": args.teacher_point, "teacher": args.teacher, "student": args.student})
 
 
 if __name__ == "__main__":

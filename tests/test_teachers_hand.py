@@ -80,3 +80,19 @@ def test_rake_fingertips_match_the_push_teacher_geometry():
     assert abs(forearm[2] - tip - teacher.tip_depth) < 0.01
     rest = min(u.data.geom_xpos[g][2] for g in others if "forearm" not in names[g])
     assert rest > tip + 0.05
+
+
+def test_pusher_point_is_the_leading_fingertip_at_tip_depth():
+    env = gym.make("tbc/HandPush-v0")
+    teacher = HandPushTeacher(env)
+    obs, _ = env.reset(seed=1)
+    o, goal = obs["observation"], obs["desired_goal"]
+    forearm, obj = o[0:3], o[63:66]
+    point = teacher.pusher_point(o, goal)
+    d = (goal - obj)[:2] / np.linalg.norm((goal - obj)[:2])
+    finger, _ = teacher._pusher(d)
+    np.testing.assert_allclose(point, np.r_[forearm[:2] + finger, forearm[2] - teacher.tip_depth])
+    # pushing along +x the middle fingers lead: the point lies behind (in x) and below the grasp site
+    along_x = teacher.pusher_point(o, np.r_[obj[:2] + [0.1, 0.0], obj[2]])
+    grip = env.unwrapped.robot.grip_pos(env.unwrapped.data)
+    assert along_x[0] < grip[0] - 0.02 and along_x[2] < grip[2] - 0.03

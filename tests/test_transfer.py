@@ -421,3 +421,40 @@ def test_pusher_gap_puts_one_gripper_on_the_decoded_grasp_point():
     fetch_ae.fit_scalers(torch.randn(64, 28), torch.randn(64, 28))
     with pytest.raises(ValueError, match="pusher_gap is an option of YumiConstrained students, not of 'Fetch'"):
         build_translator("tbc/FetchPush-v0", "tbc/FetchPushSphere-v0", fetch_ae, pusher_gap=0.18)
+
+
+def test_follow_pusher_moves_the_targets_by_the_teachers_pusher_offset():
+    torch.manual_seed(0)
+    ae = PairedAutoencoder(78, 36)  # Shadow Hand (75 + goal) -> YuMi constrained
+    ae.fit_scalers(torch.randn(64, 78), torch.randn(64, 36))
+    plain = build_translator("tbc/HandPush-v0", "tbc/YumiConstrainedPush-v0", ae, anchor=True)
+    moved = build_translator("tbc/HandPush-v0", "tbc/YumiConstrainedPush-v0", ae, anchor=True, follow_pusher=True)
+    assert moved.follow_pusher == ("target_grasp_centre", "target_left", "target_right")
+    targets, shifts = {}, []
+    point_of = moved.teacher.pusher_point
+
+    def recording_point(obs, goal, i=0):
+        p = point_of(obs, goal, i)
+        tu = moved.teacher_env.unwrapped
+        shifts.append(p - tu.robot.grip_pos(tu.data))
+        return p
+
+    moved.teacher.pusher_point = recording_point
+    for name, tr in (("plain", plain), ("moved", moved)):
+        seen, tracker = [], tr.tracker
+
+        def spy(td, tracker=tracker, seen=seen):
+            seen.append(td.get("target_grasp_centre")[0].clone())
+            return tracker(td)
+
+        tr.tracker = spy
+        tr.run(seed=0)
+        targets[name] = seen
+    # the teacher's run is the same in both (the student does not act on it): the first targets differ by the shift
+    assert len(shifts) == 50 and float(np.linalg.norm(shifts[0])) > 0.03
+    torch.testing.assert_close(targets["moved"][0] - targets["plain"][0],
+                               torch.as_tensor(shifts[0], dtype=torch.float32), atol=1e-5, rtol=0)
+    fetch_ae = PairedAutoencoder(28, 36)
+    fetch_ae.fit_scalers(torch.randn(64, 28), torch.randn(64, 36))
+    with pytest.raises(ValueError, match="follow_pusher needs a teacher with pusher_point"):
+        build_translator("tbc/FetchPush-v0", "tbc/YumiConstrainedPush-v0", fetch_ae, follow_pusher=True)

@@ -91,6 +91,12 @@ class Translator:
             such as Fetch's gripper is) and the other ``pusher_gap`` m away along y, on the side towards which
             the object has to move in y (chosen once per episode from the student's start and goal). The
             grasp centre lies ``pusher_gap / 2`` beside the decoded one.
+        follow_pusher: ``None`` or position keys: every step, those position targets move by the teacher's
+            ``pusher_point - grip point`` (a vector, the same in both scenes), so the student follows what
+            pushes on the teacher's side instead of its grip point. For teachers whose pusher is not their
+            grip point (the Shadow Hand's rake: the fingertips lie about 4 cm behind and 5 cm under its grasp
+            site); needs a teacher with ``pusher_point(obs, goal)``
+            (:meth:`~tbc.teachers.HandPushTeacher.pusher_point`).
 
     Example:
         See :func:`build_translator`.
@@ -102,7 +108,8 @@ class Translator:
                  parked_at_start: bool = False,
                  blocked: tuple[tuple[str, ...], tuple[str, ...]] | None = None,
                  feedforward_source: str = "target", retry: bool = False,
-                 pusher_gap: float | None = None) -> None:
+                 pusher_gap: float | None = None,
+                 follow_pusher: tuple[str, ...] | None = None) -> None:
         if feedforward_source not in ("target", "teacher"):
             raise ValueError(f"feedforward_source must be 'target' or 'teacher', got {feedforward_source!r}")
         self.feedforward_source = feedforward_source
@@ -142,6 +149,16 @@ class Translator:
                                                     and GAP_RANGE[0] <= pusher_gap <= GAP_RANGE[1]):
                 raise ValueError(f"pusher_gap must be None or a gap in {GAP_RANGE} m, got {pusher_gap!r}")
         self.pusher_gap = None if pusher_gap is None else float(pusher_gap)
+        if follow_pusher is not None:
+            if not hasattr(teacher, "pusher_point"):
+                raise ValueError(f"follow_pusher needs a teacher with pusher_point(obs, goal); "
+                                 f"{type(teacher).__name__} has none")
+            missing = [k for k in follow_pusher if k not in cross_decode.parts]
+            if not follow_pusher or missing:
+                raise ValueError(f"follow_pusher needs position parts of the CrossDecode; got {list(follow_pusher)}, "
+                                 f"it has {sorted(cross_decode.parts)}")
+            follow_pusher = tuple(follow_pusher)
+        self.follow_pusher = follow_pusher
 
     def _parked(self, env: Any) -> bool:
         """Whether ``parked_at_start`` is on and the object of ``env`` (teacher or student) still waits parked."""
@@ -207,6 +224,12 @@ class Translator:
                 td_s.set(key, td_t.get(key))
             if self.anchor is not None and not self._parked(self.student_env):
                 self._anchor_on_teacher_object(td_s, t_view)
+            if self.follow_pusher is not None:
+                tu = t_env.unwrapped
+                lead = self.teacher.pusher_point(t_obs["observation"], t_obs["desired_goal"]) - tu.robot.grip_pos(tu.data)
+                lead = torch.as_tensor(lead, dtype=torch.float32)
+                for key in self.follow_pusher:
+                    td_s.set(key, td_s.get(key) + lead)
             phase = self.teacher.phase(0) if has_phases else None
             if phase is not None:
                 phases.append(phase)
@@ -320,7 +343,7 @@ def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: floa
                      parked_at_start: bool = False, press_dwell: int = 0, press_lift: float = 0.0,
                      blocked_phases: tuple[str, ...] = (), feedforward: float = 0.0,
                      feedforward_source: str = "target", retry: bool = False,
-                     pusher_gap: float | None = None) -> Translator:
+                     pusher_gap: float | None = None, follow_pusher: bool = False) -> Translator:
     """A :class:`Translator` for two env ids and a trained paired autoencoder (teacher = robot a).
 
     ``gain`` overrides the tracking controller's default gain; ``anchor=True`` makes the translation
@@ -337,7 +360,9 @@ def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: floa
     :class:`~tbc.controllers.tracking.YumiConstrainedTracker`; 0: the thesis' P-controller), that step taken
     from ``feedforward_source`` (``"target"`` or ``"teacher"``, see :class:`Translator`); ``retry=True`` has the
     teacher demonstrate a correction when it is done and the student is not, and ``pusher_gap`` has a
-    YuMi-constrained student push with one gripper (both: see :class:`Translator`).
+    YuMi-constrained student push with one gripper (both: see :class:`Translator`); ``follow_pusher=True``
+    moves the student's position targets by the teacher's pusher-to-grip-point offset (the Shadow Hand's
+    fingertips; ``follow_pusher`` of :class:`Translator`).
 
     Example:
         >>> import torch
@@ -387,4 +412,5 @@ def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: floa
     blocked_spec = (tuple(blocked_phases), object_anchor_parts(robot)[1]) if blocked_phases else None
     return Translator(teacher_env, teacher, student_env, decode, tracker, anchor=anchor_spec, hold=hold_spec,
                       parked_at_start=parked_at_start, blocked=blocked_spec, feedforward_source=feedforward_source,
-                      retry=retry, pusher_gap=pusher_gap)
+                      retry=retry, pusher_gap=pusher_gap,
+                      follow_pusher=object_anchor_parts(robot)[1] if follow_pusher else None)

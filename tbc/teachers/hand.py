@@ -343,3 +343,26 @@ class HandPushTeacher(_HandTeacher):
         if self.shape == "sphere":  # a released ball rolls on: no faster than it can coast to a stop
             speed = min(speed, self.dt * np.sqrt(2.0 * self.roll_decel * dist))
         return np.r_[self.rake_hand, self._move(np.r_[target, self.push_z], forearm, gain, speed)]
+
+    def pusher_point(self, obs: np.ndarray, goal: np.ndarray, i: int = 0) -> np.ndarray:
+        """World position of the fingertip(s) that push the object in episode ``i`` (what meets the object).
+
+        The rake's leading finger(s) for the episode's push direction (the frozen one once the push has set
+        it, else object to goal), at their tip depth below the forearm origin. The grasp site (the robot's
+        grip point, under the palm) lies about 4 cm ahead of and 5 cm above it, so a student that follows the
+        grip point does not follow what pushes.
+
+        Args:
+            obs: the env's ``observation`` vector (forearm position first, the object at ``63:66``).
+            goal: the desired goal (world frame).
+            i: the episode index in a batched teacher.
+        """
+        obs, goal = np.asarray(obs, dtype=np.float64), np.asarray(goal, dtype=np.float64)
+        forearm, obj = obs[0:3], obs[63:66]
+        to_goal = (goal - obj)[:2]
+        d = to_goal / max(float(np.linalg.norm(to_goal)), 1e-6)
+        mem = self._memory
+        if "dir_set" in mem and i < len(mem["dir_set"]) and mem["dir_set"][i]:
+            d = mem["dir"][i]
+        finger, _ = self._pusher(d)
+        return np.r_[forearm[:2] + finger, forearm[2] - self.tip_depth]
