@@ -458,3 +458,24 @@ def test_follow_pusher_moves_the_targets_by_the_teachers_pusher_offset():
     fetch_ae.fit_scalers(torch.randn(64, 28), torch.randn(64, 36))
     with pytest.raises(ValueError, match="follow_pusher needs a teacher with pusher_point"):
         build_translator("tbc/FetchPush-v0", "tbc/YumiConstrainedPush-v0", fetch_ae, follow_pusher=True)
+
+
+def test_pusher_view_shows_the_encoder_the_teacher_moved_onto_its_pusher():
+    torch.manual_seed(0)
+    ae = PairedAutoencoder(78, 36)  # Shadow Hand (75 + goal) -> YuMi constrained
+    ae.fit_scalers(torch.randn(64, 78), torch.randn(64, 36))
+    tr = build_translator("tbc/HandPush-v0", "tbc/YumiConstrainedPush-v0", ae, anchor=True, pusher_view=True)
+    tu = tr.teacher_env.unwrapped
+    obs, _ = tr.teacher_env.reset(seed=0)
+    view = tr._translation_view(obs)
+    delta = tr.teacher.pusher_point(obs["observation"], obs["desired_goal"]) - tu.robot.grip_pos(tu.data)
+    assert float(np.linalg.norm(delta)) > 0.03
+    np.testing.assert_allclose(view["observation"][12:15], obs["observation"][12:15] - delta, atol=1e-5)
+    np.testing.assert_allclose(view["observation"][0:3], obs["observation"][0:3] + delta, atol=1e-5)
+    np.testing.assert_array_equal(view["observation"][15:], obs["observation"][15:])  # joints and object kept
+    np.testing.assert_array_equal(view["achieved_goal"], obs["achieved_goal"])
+    assert tr.run(seed=0).steps == 50
+    fetch_ae = PairedAutoencoder(28, 36)
+    fetch_ae.fit_scalers(torch.randn(64, 28), torch.randn(64, 36))
+    with pytest.raises(ValueError, match="pusher_view needs a teacher with pusher_point"):
+        build_translator("tbc/FetchPush-v0", "tbc/YumiConstrainedPush-v0", fetch_ae, pusher_view=True)

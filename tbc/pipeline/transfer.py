@@ -13,6 +13,8 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
+from tbc.envs.robot import Robot
+
 __all__ = ["TranslatedEpisode", "Translator", "build_translator"]
 
 
@@ -97,6 +99,13 @@ class Translator:
             grip point (the Shadow Hand's rake: the fingertips lie about 4 cm behind and 5 cm under its grasp
             site); needs a teacher with ``pusher_point(obs, goal)``
             (:meth:`~tbc.teachers.HandPushTeacher.pusher_point`).
+        pusher_view: The translation (encoder input) sees the teacher moved rigidly so that its grip point
+            lies on its pusher point (``pusher_point - grip point`` added to the robot's positions, the
+            object's offset from the grip point reduced by it; :meth:`~tbc.envs.robot.Robot.moved_observation`):
+            the shared space then translates where the teacher's pusher is relative to the object, as if it
+            were the teacher's grasp point. The teacher itself acts on its real observation, and the anchor
+            uses its real object. Needs a teacher with ``pusher_point(obs, goal)`` and a teacher robot with
+            ``moved_observation``.
 
     Example:
         See :func:`build_translator`.
@@ -109,7 +118,7 @@ class Translator:
                  blocked: tuple[tuple[str, ...], tuple[str, ...]] | None = None,
                  feedforward_source: str = "target", retry: bool = False,
                  pusher_gap: float | None = None,
-                 follow_pusher: tuple[str, ...] | None = None) -> None:
+                 follow_pusher: tuple[str, ...] | None = None, pusher_view: bool = False) -> None:
         if feedforward_source not in ("target", "teacher"):
             raise ValueError(f"feedforward_source must be 'target' or 'teacher', got {feedforward_source!r}")
         self.feedforward_source = feedforward_source
@@ -159,26 +168,40 @@ class Translator:
                                  f"it has {sorted(cross_decode.parts)}")
             follow_pusher = tuple(follow_pusher)
         self.follow_pusher = follow_pusher
+        if pusher_view:
+            if not hasattr(teacher, "pusher_point"):
+                raise ValueError(f"pusher_view needs a teacher with pusher_point(obs, goal); "
+                                 f"{type(teacher).__name__} has none")
+            t_robot = teacher_env.unwrapped.robot
+            if type(t_robot).moved_observation is Robot.moved_observation:
+                raise ValueError(f"pusher_view needs a teacher robot with moved_observation; "
+                                 f"{type(t_robot).__name__} has none")
+        self.pusher_view = bool(pusher_view)
 
     def _parked(self, env: Any) -> bool:
         """Whether ``parked_at_start`` is on and the object of ``env`` (teacher or student) still waits parked."""
         return self.parked_at_start and not env.unwrapped.task.pressed
 
     def _translation_view(self, t_obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        """The teacher observation the translation sees (the parked object shown at its start pose)."""
+        """The teacher observation the translation sees (a parked object shown at its start pose; with
+        ``pusher_view``, the teacher moved so that its grip point is on its pusher)."""
         u = self.teacher_env.unwrapped
-        if not self._parked(self.teacher_env):
-            return t_obs
-        from gymnasium_robotics.utils.rotations import quat2euler
+        view = t_obs
+        if self._parked(self.teacher_env):
+            from gymnasium_robotics.utils.rotations import quat2euler
 
-        from tbc.envs.robot import ObjectState
+            from tbc.envs.robot import ObjectState
 
-        pos_table, quat = u.task.start_pose()
-        pos = u.robot.to_world(pos_table)
-        state = ObjectState(pos=pos, euler=quat2euler(quat), velp=np.zeros(3), velr=np.zeros(3))
-        view = dict(t_obs)
-        view["observation"] = u.robot.observe(u.model, u.data, state).astype(t_obs["observation"].dtype)
-        view["achieved_goal"] = pos.astype(t_obs["achieved_goal"].dtype)
+            pos_table, quat = u.task.start_pose()
+            pos = u.robot.to_world(pos_table)
+            state = ObjectState(pos=pos, euler=quat2euler(quat), velp=np.zeros(3), velr=np.zeros(3))
+            view = dict(t_obs)
+            view["observation"] = u.robot.observe(u.model, u.data, state).astype(t_obs["observation"].dtype)
+            view["achieved_goal"] = pos.astype(t_obs["achieved_goal"].dtype)
+        if self.pusher_view:
+            view = dict(view)
+            delta = self.teacher.pusher_point(t_obs["observation"], t_obs["desired_goal"]) - u.robot.grip_pos(u.data)
+            view["observation"] = u.robot.moved_observation(view["observation"], delta)
         return view
 
     @torch.no_grad()
@@ -343,7 +366,8 @@ def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: floa
                      parked_at_start: bool = False, press_dwell: int = 0, press_lift: float = 0.0,
                      blocked_phases: tuple[str, ...] = (), feedforward: float = 0.0,
                      feedforward_source: str = "target", retry: bool = False,
-                     pusher_gap: float | None = None, follow_pusher: bool = False) -> Translator:
+                     pusher_gap: float | None = None, follow_pusher: bool = False,
+                     pusher_view: bool = False) -> Translator:
     """A :class:`Translator` for two env ids and a trained paired autoencoder (teacher = robot a).
 
     ``gain`` overrides the tracking controller's default gain; ``anchor=True`` makes the translation
@@ -362,7 +386,8 @@ def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: floa
     teacher demonstrate a correction when it is done and the student is not, and ``pusher_gap`` has a
     YuMi-constrained student push with one gripper (both: see :class:`Translator`); ``follow_pusher=True``
     moves the student's position targets by the teacher's pusher-to-grip-point offset (the Shadow Hand's
-    fingertips; ``follow_pusher`` of :class:`Translator`).
+    fingertips; ``follow_pusher`` of :class:`Translator`); ``pusher_view=True`` shows the shared space the
+    teacher moved so that its grip point is on its pusher (``pusher_view`` of :class:`Translator`).
 
     Example:
         >>> import torch
@@ -413,4 +438,5 @@ def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: floa
     return Translator(teacher_env, teacher, student_env, decode, tracker, anchor=anchor_spec, hold=hold_spec,
                       parked_at_start=parked_at_start, blocked=blocked_spec, feedforward_source=feedforward_source,
                       retry=retry, pusher_gap=pusher_gap,
-                      follow_pusher=object_anchor_parts(robot)[1] if follow_pusher else None)
+                      follow_pusher=object_anchor_parts(robot)[1] if follow_pusher else None,
+                      pusher_view=pusher_view)
