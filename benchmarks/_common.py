@@ -170,12 +170,6 @@ def add_tracker_arguments(parser: Any) -> None:
     parser.add_argument("--pusher-gap", type=float, default=None,
                         help="YuMi-constrained students push with one gripper, the other this far (m) along y "
                              "(tbc.pipeline.Translator's pusher_gap; off: the decoded grippers)")
-    parser.add_argument("--follow-pusher", action="store_true",
-                        help="the student's targets move by the teacher's pusher-to-grip-point offset (the Shadow "
-                             "Hand's fingertips; tbc.pipeline.Translator's follow_pusher)")
-    parser.add_argument("--pusher-view", action="store_true",
-                        help="the shared space sees the teacher moved so that its grip point is on its pusher (the "
-                             "Shadow Hand's fingertips; tbc.pipeline.Translator's pusher_view)")
 
 
 def run_jobs(fn: Any, jobs: list, processes: int, *, one_job_per_process: bool = False):

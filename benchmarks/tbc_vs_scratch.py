@@ -369,10 +369,6 @@ def main() -> None:
             translation["retry"] = True
         if args.pusher_gap is not None:
             translation["pusher_gap"] = args.pusher_gap
-        if args.follow_pusher:
-            translation["follow_pusher"] = True
-        if args.pusher_view:
-            translation["pusher_view"] = True
         for task in args.tasks if "tbc" in args.kinds else []:
             if not args.demo_set.startswith("demos"):
                 parser.error(f"--demo-set must start with 'demos', got {args.demo_set!r}")

@@ -40,11 +40,6 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--pusher-gap", type=float, default=None,
                         help="YuMi pushes with one gripper, the other this far along y (m; 0.18 is the best measured "
                              "Push setting with --retry and a model trained with offset_weight=5)")
-    parser.add_argument("--follow-pusher", action="store_true",
-                        help="follow the teacher's pushing fingertips instead of its grip point (Shadow Hand teachers)")
-    parser.add_argument("--pusher-view", action="store_true",
-                        help="translate the teacher as if its grip point were on its pushing fingertips (Shadow Hand "
-                             "teachers)")
     parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--quick", action="store_true", help="5 episodes")
     args = parser.parse_args(argv)
@@ -73,7 +68,7 @@ def main(argv: list[str] | None = None) -> dict:
         tr = build_translator(teacher_id, student_id, model, gain=args.gain, anchor=args.anchor, hold=args.hold,
                               squeeze_below=args.squeeze_below, feedforward=args.feedforward,
                               feedforward_source=args.feedforward_source, retry=args.retry,
-                              pusher_gap=args.pusher_gap, follow_pusher=args.follow_pusher, pusher_view=args.pusher_view)
+                              pusher_gap=args.pusher_gap)
     except (FileNotFoundError, ValueError) as err:
         parser.error(f"--model: {err}")
     n_a = tr.teacher_env.unwrapped.robot.observation_dim + 3

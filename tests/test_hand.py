@@ -165,21 +165,3 @@ def test_random_actions_stay_stable():
         assert all(np.isfinite(v).all() for v in obs.values())
         if truncated:
             env.reset()
-
-
-def test_moved_observation_moves_the_hand_and_not_the_object():
-    import gymnasium as gym
-
-    u = gym.make("tbc/HandPush-v0").unwrapped
-    obs, _ = u.reset(seed=0)
-    o = obs["observation"]
-    delta = np.array([0.01, -0.02, 0.03])
-    moved = u.robot.moved_observation(o, delta)
-    assert moved.dtype == o.dtype and moved.shape == o.shape
-    np.testing.assert_allclose(moved[0:3], o[0:3] + delta, atol=1e-6)  # forearm
-    np.testing.assert_allclose(moved[9:12], o[9:12] + delta, atol=1e-6)  # palm
-    # the object offset still is object - palm of the moved view
-    np.testing.assert_allclose(moved[12:15], moved[63:66] - moved[9:12], atol=1e-5)
-    np.testing.assert_array_equal(np.delete(moved, np.r_[0:3, 9:15]), np.delete(o, np.r_[0:3, 9:15]))
-    with pytest.raises(ValueError, match="delta of shape"):
-        u.robot.moved_observation(o, np.zeros(2))

@@ -285,33 +285,6 @@ class HandRobot(Robot):
             ]
         )
 
-    def moved_observation(self, obs: np.ndarray, delta: np.ndarray) -> np.ndarray:
-        """``obs`` with the hand and forearm moved rigidly by ``delta`` (the object left in place).
-
-        The forearm coordinates (``0:3``) and the palm (``9:12``) move by ``delta``, the object offset
-        (``12:15``) by ``-delta``; joints, velocities and the object stay.
-
-        Example:
-            >>> import gymnasium as gym
-            >>> import numpy as np
-            >>> import tbc.envs
-            >>> u = gym.make("tbc/HandPush-v0").unwrapped
-            >>> obs, _ = u.reset(seed=0)
-            >>> moved = u.robot.moved_observation(obs["observation"], np.array([0.0, 0.0, -0.05]))
-            >>> np.round(moved[12:15] - obs["observation"][12:15], 3).tolist()
-            [0.0, 0.0, 0.05]
-        """
-        obs = np.asarray(obs)
-        delta = np.asarray(delta, dtype=np.float64)
-        if obs.shape != (self.observation_dim,) or delta.shape != (3,):
-            raise ValueError(f"moved_observation needs an observation of shape ({self.observation_dim},) and a "
-                             f"delta of shape (3,); got {obs.shape} and {delta.shape}")
-        out = obs.astype(np.float64, copy=True)
-        out[0:3] += delta
-        out[9:12] += delta
-        out[12:15] -= delta
-        return out.astype(obs.dtype)
-
     def robot_geom_mask(self, model: mujoco.MjModel) -> np.ndarray:
         return self.subtree_geom_mask(model, self._mount)
 

@@ -108,12 +108,6 @@ class Robot(ABC):
     def grip_pos(self, data: mujoco.MjData) -> np.ndarray:
         """World position of the grasp point (gripper, grasp centre or palm)."""
 
-    def moved_observation(self, obs: np.ndarray, delta: np.ndarray) -> np.ndarray:
-        """``obs`` as it would read with the whole robot moved rigidly by ``delta`` (world frame, metres) and
-        the object left where it is: the robot's positions shift by ``delta``, ``object - grasp point`` by
-        ``-delta``, joint angles and velocities stay. Robots without it raise ``NotImplementedError``."""
-        raise NotImplementedError(f"{self.name} does not implement moved_observation")
-
     def commanded_displacement(self, action: np.ndarray) -> np.ndarray | None:
         """World-frame motion of the grasp point that ``action`` commands for one step, for robots whose
         action is a Cartesian displacement re-centred on the gripper every step (``None`` otherwise)."""

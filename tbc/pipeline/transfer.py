@@ -13,8 +13,6 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
-from tbc.envs.robot import Robot
-
 __all__ = ["TranslatedEpisode", "Translator", "build_translator"]
 
 
@@ -93,19 +91,6 @@ class Translator:
             such as Fetch's gripper is) and the other ``pusher_gap`` m away along y, on the side towards which
             the object has to move in y (chosen once per episode from the student's start and goal). The
             grasp centre lies ``pusher_gap / 2`` beside the decoded one.
-        follow_pusher: ``None`` or position keys: every step, those position targets move by the teacher's
-            ``pusher_point - grip point`` (a vector, the same in both scenes), so the student follows what
-            pushes on the teacher's side instead of its grip point. For teachers whose pusher is not their
-            grip point (the Shadow Hand's rake: the fingertips lie about 4 cm behind and 5 cm under its grasp
-            site); needs a teacher with ``pusher_point(obs, goal)``
-            (:meth:`~tbc.teachers.HandPushTeacher.pusher_point`).
-        pusher_view: The translation (encoder input) sees the teacher moved rigidly so that its grip point
-            lies on its pusher point (``pusher_point - grip point`` added to the robot's positions, the
-            object's offset from the grip point reduced by it; :meth:`~tbc.envs.robot.Robot.moved_observation`):
-            the shared space then translates where the teacher's pusher is relative to the object, as if it
-            were the teacher's grasp point. The teacher itself acts on its real observation, and the anchor
-            uses its real object. Needs a teacher with ``pusher_point(obs, goal)`` and a teacher robot with
-            ``moved_observation``.
 
     Example:
         See :func:`build_translator`.
@@ -117,8 +102,7 @@ class Translator:
                  parked_at_start: bool = False,
                  blocked: tuple[tuple[str, ...], tuple[str, ...]] | None = None,
                  feedforward_source: str = "target", retry: bool = False,
-                 pusher_gap: float | None = None,
-                 follow_pusher: tuple[str, ...] | None = None, pusher_view: bool = False) -> None:
+                 pusher_gap: float | None = None) -> None:
         if feedforward_source not in ("target", "teacher"):
             raise ValueError(f"feedforward_source must be 'target' or 'teacher', got {feedforward_source!r}")
         self.feedforward_source = feedforward_source
@@ -158,50 +142,26 @@ class Translator:
                                                     and GAP_RANGE[0] <= pusher_gap <= GAP_RANGE[1]):
                 raise ValueError(f"pusher_gap must be None or a gap in {GAP_RANGE} m, got {pusher_gap!r}")
         self.pusher_gap = None if pusher_gap is None else float(pusher_gap)
-        if follow_pusher is not None:
-            if not hasattr(teacher, "pusher_point"):
-                raise ValueError(f"follow_pusher needs a teacher with pusher_point(obs, goal); "
-                                 f"{type(teacher).__name__} has none")
-            missing = [k for k in follow_pusher if k not in cross_decode.parts]
-            if not follow_pusher or missing:
-                raise ValueError(f"follow_pusher needs position parts of the CrossDecode; got {list(follow_pusher)}, "
-                                 f"it has {sorted(cross_decode.parts)}")
-            follow_pusher = tuple(follow_pusher)
-        self.follow_pusher = follow_pusher
-        if pusher_view:
-            if not hasattr(teacher, "pusher_point"):
-                raise ValueError(f"pusher_view needs a teacher with pusher_point(obs, goal); "
-                                 f"{type(teacher).__name__} has none")
-            t_robot = teacher_env.unwrapped.robot
-            if type(t_robot).moved_observation is Robot.moved_observation:
-                raise ValueError(f"pusher_view needs a teacher robot with moved_observation; "
-                                 f"{type(t_robot).__name__} has none")
-        self.pusher_view = bool(pusher_view)
 
     def _parked(self, env: Any) -> bool:
         """Whether ``parked_at_start`` is on and the object of ``env`` (teacher or student) still waits parked."""
         return self.parked_at_start and not env.unwrapped.task.pressed
 
     def _translation_view(self, t_obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        """The teacher observation the translation sees (a parked object shown at its start pose; with
-        ``pusher_view``, the teacher moved so that its grip point is on its pusher)."""
+        """The teacher observation the translation sees (the parked object shown at its start pose)."""
         u = self.teacher_env.unwrapped
-        view = t_obs
-        if self._parked(self.teacher_env):
-            from gymnasium_robotics.utils.rotations import quat2euler
+        if not self._parked(self.teacher_env):
+            return t_obs
+        from gymnasium_robotics.utils.rotations import quat2euler
 
-            from tbc.envs.robot import ObjectState
+        from tbc.envs.robot import ObjectState
 
-            pos_table, quat = u.task.start_pose()
-            pos = u.robot.to_world(pos_table)
-            state = ObjectState(pos=pos, euler=quat2euler(quat), velp=np.zeros(3), velr=np.zeros(3))
-            view = dict(t_obs)
-            view["observation"] = u.robot.observe(u.model, u.data, state).astype(t_obs["observation"].dtype)
-            view["achieved_goal"] = pos.astype(t_obs["achieved_goal"].dtype)
-        if self.pusher_view:
-            view = dict(view)
-            delta = self.teacher.pusher_point(t_obs["observation"], t_obs["desired_goal"]) - u.robot.grip_pos(u.data)
-            view["observation"] = u.robot.moved_observation(view["observation"], delta)
+        pos_table, quat = u.task.start_pose()
+        pos = u.robot.to_world(pos_table)
+        state = ObjectState(pos=pos, euler=quat2euler(quat), velp=np.zeros(3), velr=np.zeros(3))
+        view = dict(t_obs)
+        view["observation"] = u.robot.observe(u.model, u.data, state).astype(t_obs["observation"].dtype)
+        view["achieved_goal"] = pos.astype(t_obs["achieved_goal"].dtype)
         return view
 
     @torch.no_grad()
@@ -247,12 +207,6 @@ class Translator:
                 td_s.set(key, td_t.get(key))
             if self.anchor is not None and not self._parked(self.student_env):
                 self._anchor_on_teacher_object(td_s, t_view)
-            if self.follow_pusher is not None:
-                tu = t_env.unwrapped
-                lead = self.teacher.pusher_point(t_obs["observation"], t_obs["desired_goal"]) - tu.robot.grip_pos(tu.data)
-                lead = torch.as_tensor(lead, dtype=torch.float32)
-                for key in self.follow_pusher:
-                    td_s.set(key, td_s.get(key) + lead)
             phase = self.teacher.phase(0) if has_phases else None
             if phase is not None:
                 phases.append(phase)
@@ -366,8 +320,7 @@ def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: floa
                      parked_at_start: bool = False, press_dwell: int = 0, press_lift: float = 0.0,
                      blocked_phases: tuple[str, ...] = (), feedforward: float = 0.0,
                      feedforward_source: str = "target", retry: bool = False,
-                     pusher_gap: float | None = None, follow_pusher: bool = False,
-                     pusher_view: bool = False) -> Translator:
+                     pusher_gap: float | None = None) -> Translator:
     """A :class:`Translator` for two env ids and a trained paired autoencoder (teacher = robot a).
 
     ``gain`` overrides the tracking controller's default gain; ``anchor=True`` makes the translation
@@ -384,10 +337,7 @@ def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: floa
     :class:`~tbc.controllers.tracking.YumiConstrainedTracker`; 0: the thesis' P-controller), that step taken
     from ``feedforward_source`` (``"target"`` or ``"teacher"``, see :class:`Translator`); ``retry=True`` has the
     teacher demonstrate a correction when it is done and the student is not, and ``pusher_gap`` has a
-    YuMi-constrained student push with one gripper (both: see :class:`Translator`); ``follow_pusher=True``
-    moves the student's position targets by the teacher's pusher-to-grip-point offset (the Shadow Hand's
-    fingertips; ``follow_pusher`` of :class:`Translator`); ``pusher_view=True`` shows the shared space the
-    teacher moved so that its grip point is on its pusher (``pusher_view`` of :class:`Translator`).
+    YuMi-constrained student push with one gripper (both: see :class:`Translator`).
 
     Example:
         >>> import torch
@@ -437,6 +387,4 @@ def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: floa
     blocked_spec = (tuple(blocked_phases), object_anchor_parts(robot)[1]) if blocked_phases else None
     return Translator(teacher_env, teacher, student_env, decode, tracker, anchor=anchor_spec, hold=hold_spec,
                       parked_at_start=parked_at_start, blocked=blocked_spec, feedforward_source=feedforward_source,
-                      retry=retry, pusher_gap=pusher_gap,
-                      follow_pusher=object_anchor_parts(robot)[1] if follow_pusher else None,
-                      pusher_view=pusher_view)
+                      retry=retry, pusher_gap=pusher_gap)

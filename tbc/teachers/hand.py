@@ -349,8 +349,9 @@ class HandPushTeacher(_HandTeacher):
 
         The rake's leading finger(s) for the episode's push direction (the frozen one once the push has set
         it, else object to goal), at their tip depth below the forearm origin. The grasp site (the robot's
-        grip point, under the palm) lies about 4 cm ahead of and 5 cm above it, so a student that follows the
-        grip point does not follow what pushes.
+        grip point, under the palm) lies about 4 cm behind and 4 cm above it while the hand pushes (medians
+        over the push steps of 20 episodes), so a student that follows the grip point does not follow what
+        pushes.
 
         Args:
             obs: the env's ``observation`` vector (forearm position first, the object at ``63:66``).
