@@ -22,7 +22,7 @@ waiting for data.
 Usage::
 
     python benchmarks/update_cost.py [--frames 20000] [--parts update floor train] [--name update_cost]
-        [--fused-adam] [--collectors single multiasync] [--policy-delays 1 2] [--learner-threads 1]
+        [--fused-adam] [--collectors single multisync multiasync] [--policy-delays 1 2] [--learner-threads 1]
         [--hiddens 256,256,256 256,256] [--recipes fetch_push] [--batch-sizes 256 128]
 
 Writes ``benchmarks/results/<name>.json``. Run it on an otherwise idle machine (``floor`` compares within
@@ -208,6 +208,8 @@ def _train_config(frames: int, collector: str, delay: int, hidden: tuple[int, ..
     """The timed run's config: FetchPush with the defaults, or a named recipe (its env, networks and Adam)."""
     common = dict(seed=0, total_frames=frames, eval_every=frames, eval_episodes=10, collector=collector,
                   policy_delay=delay)
+    if collector == "multisync":  # two worker processes collect a cycle's episodes side by side, no policy lag
+        common["num_workers"] = 2
     if batch_size is not None:
         common["batch_size"] = batch_size
     if recipe_name is not None:
@@ -262,8 +264,8 @@ def main() -> None:
     parser.add_argument("--updates", type=int, default=100)
     parser.add_argument("--name", default="update_cost", help="results/<name>.json")
     parser.add_argument("--fused-adam", action="store_true", help="part train: DDPGConfig(fused_adam=True) (--recipes keep their own)")
-    parser.add_argument("--collectors", nargs="+", default=["single", "multiasync"], choices=["single", "multiasync"],
-                        help="part train: the collection backends to time")
+    parser.add_argument("--collectors", nargs="+", default=["single", "multiasync"], choices=["single", "multisync", "multiasync"],
+                        help="part train: the collection backends to time (multisync: 2 worker processes)")
     parser.add_argument("--policy-delays", nargs="+", type=int, default=[1],
                         help="part train: DDPGConfig.policy_delay values, each timed with every collector")
     parser.add_argument("--train-rounds", type=int, default=1,
