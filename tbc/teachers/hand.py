@@ -357,8 +357,24 @@ class HandPushTeacher(_HandTeacher):
             obs: the env's ``observation`` vector (forearm position first, the object at ``63:66``).
             goal: the desired goal (world frame).
             i: the episode index in a batched teacher.
+
+        Raises:
+            ValueError: If ``obs`` is not a Hand observation (75 values) or ``goal`` not a 3-vector.
+
+        Example:
+            >>> import gymnasium as gym
+            >>> import tbc.envs
+            >>> from tbc.teachers import make_teacher
+            >>> env = gym.make("tbc/HandPush-v0")
+            >>> teacher = make_teacher(env)
+            >>> obs, _ = env.reset(seed=0)
+            >>> teacher.pusher_point(obs["observation"], obs["desired_goal"]).shape
+            (3,)
         """
         obs, goal = np.asarray(obs, dtype=np.float64), np.asarray(goal, dtype=np.float64)
+        if obs.shape != (75,) or goal.shape != (3,):
+            raise ValueError(f"pusher_point needs a Hand observation of shape (75,) and a goal of shape (3,); "
+                             f"got {obs.shape} and {goal.shape}")
         forearm, obj = obs[0:3], obs[63:66]
         to_goal = (goal - obj)[:2]
         d = to_goal / max(float(np.linalg.norm(to_goal)), 1e-6)
