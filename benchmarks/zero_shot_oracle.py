@@ -101,6 +101,11 @@ def main() -> None:
     pair = f"{args.teacher.lower()}_to_{args.student.lower()}"
     metrics: dict[str, float] = {}
     seeds = range(args.eval_seed, args.eval_seed + args.episodes)
+    if args.teacher_point == "pusher":  # checked before any episode runs
+        for task in args.tasks:
+            teacher = make_teacher(gym.make(f"tbc/{args.teacher}{task}-v0"))
+            if not hasattr(teacher, "pusher_point"):
+                parser.error(f"--teacher-point pusher: {type(teacher).__name__} ({task}) has no pusher_point")
     for task in args.tasks:
         teacher_env, student_env = gym.make(f"tbc/{args.teacher}{task}-v0"), gym.make(f"tbc/{args.student}{task}-v0")
         hold = None if args.no_hold else (("hold",), tuple(tracker_parts(args.student)))
@@ -109,8 +114,6 @@ def main() -> None:
                 for gain in args.gains:
                     t0 = time.perf_counter()
                     teacher = make_teacher(teacher_env)
-                    if args.teacher_point == "pusher" and not hasattr(teacher, "pusher_point"):
-                        parser.error(f"--teacher-point pusher: {type(teacher).__name__} has no pusher_point")
                     oracle = TeacherPathOracle(teacher_env, student_env, args.gap if pusher is None else pusher,
                                                teacher if args.teacher_point == "pusher" else None)
                     tracker = YumiConstrainedTracker(gain=gain, feedforward=ff)
