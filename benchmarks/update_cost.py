@@ -23,7 +23,7 @@ Usage::
 
     python benchmarks/update_cost.py [--frames 20000] [--parts update floor train] [--name update_cost]
         [--fused-adam] [--collectors single multisync multiasync] [--policy-delays 1 2] [--learner-threads 1]
-        [--hiddens 256,256,256 256,256] [--recipes fetch_push] [--batch-sizes 256 128]
+        [--hiddens 256,256,256 256,256] [--recipes fetch_push] [--batch-sizes 256 128] [--num-envs 1 2]
 
 Writes ``benchmarks/results/<name>.json``. Run it on an otherwise idle machine (``floor`` compares within
 alternating rounds, so a loaded machine changes its times but less its ratio).
@@ -204,10 +204,10 @@ def _floor_part(rounds: int, updates: int) -> dict[str, float]:
 
 
 def _train_config(frames: int, collector: str, delay: int, hidden: tuple[int, ...] | None, fused_adam: bool,
-                  recipe_name: str | None, batch_size: int | None = None) -> DDPGConfig:
+                  recipe_name: str | None, batch_size: int | None = None, num_envs: int = 1) -> DDPGConfig:
     """The timed run's config: FetchPush with the defaults, or a named recipe (its env, networks and Adam)."""
     common = dict(seed=0, total_frames=frames, eval_every=frames, eval_episodes=10, collector=collector,
-                  policy_delay=delay)
+                  policy_delay=delay, num_envs=num_envs)
     if collector == "multisync":  # two worker processes collect a cycle's episodes side by side, no policy lag
         common["num_workers"] = 2
     if batch_size is not None:
@@ -220,20 +220,28 @@ def _train_config(frames: int, collector: str, delay: int, hidden: tuple[int, ..
 def _train_part(frames: int, fused_adam: bool = False, collectors: tuple[str, ...] = ("single", "multiasync"),
                 policy_delays: tuple[int, ...] = (1,), rounds: int = 1,
                 hiddens: tuple[tuple[int, ...], ...] = (_DEFAULT_HIDDEN,),
-                recipes: tuple[str, ...] = (), batch_sizes: tuple[int | None, ...] = (None,)) -> dict[str, float]:
-    """Each (hidden or recipe, delay, batch size, collector) run ``rounds`` times, rounds alternating over the
-    settings; a batch size of ``None`` is the config's own (no metric suffix), others add ``/batch<b>``."""
+                recipes: tuple[str, ...] = (), batch_sizes: tuple[int | None, ...] = (None,),
+                num_envs: tuple[int, ...] = (1,)) -> dict[str, float]:
+    """Each (hidden or recipe, delay, batch size, envs per collector, collector) run ``rounds`` times, rounds
+    alternating over the settings; a batch size of ``None`` is the config's own (no metric suffix), others
+    add ``/batch<b>``; ``num_envs`` other than 1 add ``/envs<n>``."""
     from tbc.training import train_ddpg
 
     samples: dict[str, list[float]] = {}
     bases: list[tuple[tuple[int, ...] | None, str | None]] = (
         [(hidden, None) for hidden in hiddens] + [(None, name) for name in recipes])
-    settings = [(base, delay, b) for base in bases for delay in policy_delays for b in batch_sizes]
+    settings = [(base, delay, b, n) for base in bases for delay in policy_delays for b in batch_sizes
+                for n in num_envs]
+
+    def suffix_of(hidden, recipe_name, delay, b, n) -> str:
+        return (_setting_suffix(hidden, recipe_name, delay) + ("" if b is None else f"/batch{b}")
+                + ("" if n == 1 else f"/envs{n}"))
+
     for _ in range(rounds):
-        for (hidden, recipe_name), delay, b in settings:
-            suffix = _setting_suffix(hidden, recipe_name, delay) + ("" if b is None else f"/batch{b}")
+        for (hidden, recipe_name), delay, b, n in settings:
+            suffix = suffix_of(hidden, recipe_name, delay, b, n)
             for collector in collectors:
-                cfg = _train_config(frames, collector, delay, hidden, fused_adam, recipe_name, b)
+                cfg = _train_config(frames, collector, delay, hidden, fused_adam, recipe_name, b, n)
                 with tempfile.TemporaryDirectory() as tmp:
                     t0 = time.perf_counter()
                     res = train_ddpg(cfg, tmp, progress=False)
@@ -248,8 +256,8 @@ def _train_part(frames: int, fused_adam: bool = False, collectors: tuple[str, ..
         for k, v in samples.items():
             if k.startswith("minutes_per_100k/"):
                 out[f"min_{k}"], out[f"max_{k}"] = round(min(v), 2), round(max(v), 2)
-    for (hidden, recipe_name), delay, b in settings:
-        suffix = _setting_suffix(hidden, recipe_name, delay) + ("" if b is None else f"/batch{b}")
+    for (hidden, recipe_name), delay, b, n in settings:
+        suffix = suffix_of(hidden, recipe_name, delay, b, n)
         if {"single", "multiasync"} <= set(collectors):
             out[f"speedup_multiasync{suffix}"] = round(out[f"minutes_per_100k/single{suffix}"]
                                                        / out[f"minutes_per_100k/multiasync{suffix}"], 3)
@@ -281,7 +289,11 @@ def main() -> None:
                              "when --recipes is given)")
     parser.add_argument("--batch-sizes", nargs="+", type=int, default=None,
                         help="part train: DDPGConfig.batch_size values to time (default: each config's own)")
+    parser.add_argument("--num-envs", nargs="+", type=int, default=[1],
+                        help="part train: DDPGConfig.num_envs values (envs stepped side by side per collector process)")
     args = parser.parse_args()
+    if any(n < 1 for n in args.num_envs):
+        parser.error(f"--num-envs must be >= 1, got {args.num_envs}")
     if args.batch_sizes is not None and any(b < 1 for b in args.batch_sizes):
         parser.error(f"--batch-sizes must be >= 1, got {args.batch_sizes}")
     if args.hiddens is None:
@@ -297,7 +309,8 @@ def main() -> None:
     if "train" in args.parts:
         metrics.update(_train_part(args.frames, args.fused_adam, tuple(args.collectors), tuple(args.policy_delays),
                                    args.train_rounds, tuple(args.hiddens), tuple(args.recipes),
-                                   tuple(args.batch_sizes) if args.batch_sizes else (None,)))
+                                   tuple(args.batch_sizes) if args.batch_sizes else (None,),
+                                   tuple(args.num_envs)))
     path = write_result(args.name, seeds=[0], metrics=metrics)
     for k, v in metrics.items():
         print(f"{k}: {v}")

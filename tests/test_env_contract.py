@@ -49,6 +49,17 @@ def test_torchrl_check_env_specs(env_id):
     assert td["next", "step_count"][-1].item() == 5
 
 
+@pytest.mark.parametrize("env_id", IDS)
+def test_batched_env_check_env_specs(env_id):
+    from tbc.envs.batched import BatchedGoalEnv
+
+    benv = BatchedGoalEnv(env_id, 2)
+    check_env_specs(benv, seed=0)
+    td = benv.rollout(5, break_when_any_done=False)
+    assert td.shape == (2, 5)
+    assert set(make_env(env_id).rollout(1).keys(True, True)) == set(td.keys(True, True))  # the same keys
+
+
 def test_seeded_reset_is_deterministic(env):
     o1, _ = env.reset(seed=123)
     actions = [env.action_space.sample() for _ in range(5)]

@@ -407,3 +407,41 @@ def test_stop_at_success_stops_then_resumes_exactly(tmp_path, monkeypatch):
     assert _same(ref, got)
     with pytest.raises(ValueError, match="stop_at_success must be a success rate"):
         train_ddpg(cfg, tmp_path / "bad", progress=False, stop_at_success=1.5)
+
+
+def test_self_imitation_clones_only_successful_episodes_and_resumes(tmp_path, monkeypatch):
+    import tbc.training.ddpg as ddpg_module
+
+    cloned_rows = []
+    real_update = ddpg_module._update
+
+    def spy(loss, oa, oc, sample, **kw):  # what the BC term sees as cloned rows
+        cloned_rows.append(int(sample["is_demo"].sum()) if "is_demo" in sample.keys() else 0)
+        return real_update(loss, oa, oc, sample, **kw)
+
+    monkeypatch.setattr(ddpg_module, "_update", spy)
+    # goals within 5 cm of the start are solved at once: most episodes then end in success
+    cfg = {**TINY, "total_frames": 300, "checkpoint_every": 100, "eval_every": 1000, "eval_episodes": 1,
+           "success_batch_size": 8, "success_buffer_size": 1000, "make_kwargs": {"distance_threshold": 0.3}}
+    ref = train_ddpg(cfg, tmp_path / "ref", progress=False)
+    from tbc.envs import reward_fn
+    from tbc.replay import make_her_buffer
+
+    state = torch.load(tmp_path / "ref" / "checkpoint.pt", weights_only=False)
+    kept = make_her_buffer(reward_fn("tbc/FetchPush-v0"), 1000, 8, her_ratio=0.0)
+    kept.load_state_dict(state["success_buffer"])
+    stored = kept[:]
+    n = len(kept)
+    assert n > 0 and n % 50 == 0  # whole 50-step episodes only
+    ends = stored["next", "done"].flatten().nonzero().flatten() + 1
+    assert ends.tolist() == list(range(50, n + 1, 50))
+    assert bool((stored["next", "achieved_goal"] - stored["next", "desired_goal"]).norm(dim=-1).reshape(-1, 50)[:, -1].lt(0.3).all())
+    assert set(cloned_rows) <= {0, 8} and 8 in cloned_rows  # 8 own rows per update once the buffer holds 8
+    cloned_rows.clear()
+    part = train_ddpg({**cfg, "total_frames": 100}, tmp_path / "run", progress=False)
+    assert part.frames == 100
+    rest = train_ddpg(cfg, tmp_path / "run", progress=False, extend=True)
+    for (name, a), (_, b) in zip(ref.actor.named_parameters(), rest.actor.named_parameters(), strict=True):
+        torch.testing.assert_close(a, b, rtol=0, atol=0, msg=f"{name} differs after resuming")
+    with pytest.raises(ValueError, match="must not exceed"):
+        DDPGConfig("tbc/FetchPush-v0", success_batch_size=64, success_buffer_size=32)

@@ -47,12 +47,15 @@ class EnvFactory:
     """Picklable env constructor for collector workers: ``tbc.envs.make_env(env_id, **kwargs)``.
 
     It limits the worker process to one thread first (see :mod:`tbc.threads`), so it can be sent to
-    worker processes and Ray actors (it holds only the id and the keyword arguments).
+    worker processes and Ray actors (it holds only the id and the keyword arguments). With
+    ``num_envs > 1`` it builds a :class:`tbc.envs.batched.BatchedGoalEnv` of that many copies instead (one
+    TensorDict per step for all of them: cheaper per env step than one ``make_env`` env).
 
     Args:
         env_id: Registered env id.
         threads: Threads of the worker process (``None``: leave as is). Defaults to 1.
-        **make_kwargs: Passed to :func:`tbc.envs.make_env`.
+        num_envs: Copies of the env stepped side by side in the worker. Defaults to 1.
+        **make_kwargs: Passed to :func:`tbc.envs.make_env` (or to :class:`~tbc.envs.batched.BatchedGoalEnv`).
 
     Example:
         >>> import pickle
@@ -60,24 +63,33 @@ class EnvFactory:
         >>> factory = pickle.loads(pickle.dumps(EnvFactory("tbc/FetchPush-v0")))
         >>> factory().observation_spec["observation"].shape
         torch.Size([25])
+        >>> EnvFactory("tbc/FetchPush-v0", num_envs=2)().batch_size
+        torch.Size([2])
     """
 
-    def __init__(self, env_id: str, *, threads: int | None = 1, **make_kwargs: Any) -> None:
+    def __init__(self, env_id: str, *, threads: int | None = 1, num_envs: int = 1, **make_kwargs: Any) -> None:
         if not isinstance(env_id, str):
             raise TypeError(f"env_id must be a str, got {type(env_id).__name__}")
-        self.env_id, self.threads, self.make_kwargs = env_id, threads, dict(make_kwargs)
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
+            raise ValueError(f"num_envs must be a positive int, got {num_envs!r}")
+        self.env_id, self.threads, self.num_envs, self.make_kwargs = env_id, threads, num_envs, dict(make_kwargs)
 
     def __call__(self):
         if self.threads is not None:
             from tbc.threads import limit_threads
 
             limit_threads(self.threads)
+        if self.num_envs > 1:
+            from tbc.envs.batched import BatchedGoalEnv
+
+            return BatchedGoalEnv(self.env_id, self.num_envs, **self.make_kwargs)
         from tbc.envs import make_env
 
         return make_env(self.env_id, **self.make_kwargs)
 
     def __repr__(self) -> str:
-        return f"EnvFactory({self.env_id!r}, threads={self.threads!r}, **{self.make_kwargs!r})"
+        return (f"EnvFactory({self.env_id!r}, threads={self.threads!r}, num_envs={self.num_envs!r}, "
+                f"**{self.make_kwargs!r})")
 
 
 def resolve_device(device: Any) -> Any:
