@@ -25,7 +25,7 @@ def test_specs_and_the_same_trajectories_as_the_gym_envs(env_id):
     env.set_seed(11)
     td = env.reset()
     refs = [gym.make(env_id) for _ in range(2)]
-    first = [ref.reset(seed=11 + i)[0] for i, ref in enumerate(refs)]  # sub-env i is seeded seed + i
+    first = [ref.reset(seed=11 * 2 + i)[0] for i, ref in enumerate(refs)]  # sub-env i: seed * num_envs + i
     for i in range(2):
         for key in ("observation", "achieved_goal", "desired_goal"):
             np.testing.assert_array_equal(td[key][i].numpy(), first[i][key])
@@ -42,6 +42,20 @@ def test_specs_and_the_same_trajectories_as_the_gym_envs(env_id):
             assert bool(td["next", "truncated"][i]) == truncated
         td = step_mdp(td)
     assert td["step_count"].flatten().tolist() == [8, 8]
+
+
+def test_consecutive_seeds_give_distinct_tasks():
+    # the trainer seeds its collector with consecutive integers, one per cycle: no task may repeat
+    env = BatchedGoalEnv("tbc/FetchPush-v0", 2)
+    goals = []
+    for seed in range(5):
+        env.set_seed(seed)
+        goals += [tuple(g) for g in env.reset()["desired_goal"].tolist()]
+    assert len(set(goals)) == 10
+    one = BatchedGoalEnv("tbc/FetchPush-v0", 1)
+    one.set_seed(3)
+    ref = gym.make("tbc/FetchPush-v0")
+    np.testing.assert_array_equal(one.reset()["desired_goal"][0].numpy(), ref.reset(seed=3)[0]["desired_goal"])
 
 
 def test_truncation_and_partial_reset():

@@ -10,9 +10,11 @@ all of them, so the per-step conversion is paid once per batch and the policy ru
 It writes the keys :func:`tbc.envs.make_env` writes (``observation``, ``achieved_goal``, ``desired_goal``,
 ``is_success``, ``step_count``, ``reward``, ``done``, ``terminated``, ``truncated``), with a leading batch
 dimension ``[num_envs]``; an episode is truncated after the registered ``max_episode_steps`` (or the one
-given), or at once when the simulation turns unstable (the env's own ``truncated``). Sub-env ``i`` is seeded
-with ``seed + i``; partial resets (``"_reset"``) reset only the sub-envs asked for, as TorchRL's collectors
-need.
+given), or at once when the simulation turns unstable (the env's own ``truncated``). ``set_seed(s)`` seeds
+sub-env ``i`` with ``s * num_envs + i`` (for one env: ``s``, as :func:`~tbc.envs.make_env`'s env), so that
+consecutive seeds, as :func:`~tbc.training.train_ddpg` gives its collector cycle after cycle, never hand two
+sub-envs the same seed (with ``s + i`` sub-env 1 of one cycle and sub-env 0 of the next would replay the same
+start and goal). Partial resets (``"_reset"``) reset only the sub-envs asked for, as TorchRL's collectors need.
 """
 
 from __future__ import annotations
@@ -112,7 +114,7 @@ class BatchedGoalEnv(EnvBase):
         mask = None if tensordict is None else tensordict.get("_reset", None)
         which = range(self.num_envs) if mask is None else np.flatnonzero(mask.reshape(self.num_envs).numpy())
         for i in which:
-            seed = None if self._seed is None else self._seed + int(i)
+            seed = None if self._seed is None else self._seed * self.num_envs + int(i)
             obs, _ = self._envs[i].reset(seed=seed)
             self._last[i] = obs
             self._count[i] = 0
@@ -145,7 +147,7 @@ class BatchedGoalEnv(EnvBase):
         self._seed = None if seed is None else int(seed)
         if seed is not None:
             for i, env in enumerate(self._envs):
-                env.action_space.seed(int(seed) + i)
+                env.action_space.seed(int(seed) * self.num_envs + i)
 
     def close(self, *, raise_if_closed: bool = True) -> None:
         for env in self._envs:
