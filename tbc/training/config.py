@@ -74,12 +74,6 @@ class DDPGConfig:
         anchor_coef: Weight (relative to the BC weight of the moment) of an anchor to the policy as it
             was after pre-training, ``|pi(s) - pi_ref(s)|^2`` on every batch row
             (:class:`~tbc.objectives.DDPGBCLoss`); 0: off.
-        success_batch_size: Rows per update from a buffer of the agent's own *successful* episodes (success at
-            the last step; not relabelled), cloned like demo rows (they join the demo rows, ``is_demo`` True,
-            so the BC weight and Q-filter apply to them): self-imitation, so that what the policy has learned
-            to finish keeps a behaviour-cloning pull as the demos' pull anneals. Sampled once the buffer holds
-            ``success_batch_size`` transitions. 0 (default): off.
-        success_buffer_size: Capacity (transitions) of that buffer (oldest overwritten).
         guide_cycles: For this many first cycles, one extra episode per cycle is driven by the translated
             teacher (``guide`` argument of :func:`~tbc.training.train_ddpg`); its steps count as frames.
         n_steps: Length of the HER-relabelled returns of the agent buffer's samples (1: one-step TD, as
@@ -120,9 +114,9 @@ class DDPGConfig:
             :class:`~tbc.envs.batched.BatchedGoalEnv` (1: one :func:`tbc.envs.make_env` env).
             ``episodes_per_cycle`` must be a multiple of ``num_workers * num_envs``. The cycle's episodes are
             the same (whole episodes, the current policy, no lag) but cost less time per env step: with 2,
-            1.2-1.5 against 2.2-2.4 ms per FetchPush step in the single collector
-            (``benchmarks/results/collection_cost.json``); the envs' random streams differ from
-            ``num_envs=1``, so runs are not bit-identical to it.
+            2.08 against 3.12 ms per collected FetchPush step (1.50x; 4: 1.83x;
+            ``benchmarks/results/collection_cost.json``). The envs' random streams differ from
+            ``num_envs=1``, so runs are not bit-identical to it, and its learning curves are not measured yet.
         ray_address: Ray cluster to join with ``collector="ray"`` (``"auto"`` on a cluster node,
             ``"ray://head:10001"`` for Ray Client); ``None`` starts a local Ray instance unless this
             process already called ``ray.init``.
@@ -174,8 +168,6 @@ class DDPGConfig:
     anchor_coef: float = 0.0
     actor_frozen_frames: int = 0
     normalizer_frozen_frames: int = 0
-    success_batch_size: int = 0
-    success_buffer_size: int = 100_000
     guide_cycles: int = 0
     fused_adam: bool = False
     policy_delay: int = 1
@@ -237,12 +229,7 @@ class DDPGConfig:
         for name in positive:
             if getattr(self, name) < 1:
                 raise ValueError(f"DDPGConfig.{name} must be >= 1, got {getattr(self, name)!r}")
-        if self.success_buffer_size < 1:
-            raise ValueError(f"DDPGConfig.success_buffer_size must be >= 1, got {self.success_buffer_size!r}")
-        if self.success_batch_size > self.success_buffer_size:
-            raise ValueError(f"DDPGConfig.success_batch_size ({self.success_batch_size}) must not exceed "
-                             f"success_buffer_size ({self.success_buffer_size})")
-        for name in ("checkpoint_every", "demo_batch_size", "success_batch_size", "pretrain_updates", "guide_cycles",
+        for name in ("checkpoint_every", "demo_batch_size", "pretrain_updates", "guide_cycles",
                      "actor_frozen_frames", "normalizer_frozen_frames", "n_steps_frames", "random_eps_frames"):
             if getattr(self, name) < 0:
                 raise ValueError(f"DDPGConfig.{name} must be >= 0, got {getattr(self, name)!r}")

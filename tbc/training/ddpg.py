@@ -37,7 +37,7 @@ from tbc.training._run_io import set_rng_state as _set_rng_state
 from tbc.training.config import DDPGConfig
 from tbc.training.evaluate import evaluate_policy
 
-__all__ = ["TRANSITION_KEYS", "TrainResult", "load_policy", "successful_episodes", "train_ddpg"]
+__all__ = ["TRANSITION_KEYS", "TrainResult", "load_policy", "train_ddpg"]
 
 # What the agent and demo buffers store: what the loss and HER relabelling read, nothing more.
 TRANSITION_KEYS = (
@@ -216,22 +216,13 @@ def train_ddpg(
     ac, buffer, loss, updater, optim_actor, optim_critic = _build(cfg, env, device)
     # rows = workers, each holding whole episodes; Ray actors' trajectory ids collide, so group by row
     writer = EpisodeWriter(buffer, traj_key=None)
-    success_buffer = success_writer = None
-    if cfg.success_batch_size:  # self-imitation: the agent's own successful episodes, not relabelled
-        from tbc.replay import make_her_buffer
-
-        success_buffer = make_her_buffer(env.reward_fn, cfg.success_buffer_size, cfg.success_batch_size,
-                                         her_ratio=0.0, device=device)
-        success_writer = EpisodeWriter(success_buffer, traj_key=None)
 
     def save() -> None:
         atomic_save({"format": CHECKPOINT_FORMAT, "format_version": CHECKPOINT_VERSION, "tbc_version": __version__,
                       "config": cfg.to_dict(), "loss": loss.state_dict(), "optim_actor": optim_actor.state_dict(),
                       "optim_critic": optim_critic.state_dict(), "buffer": buffer.state_dict(), "frames": frames,
                       "cycle": cycle, "curve": curve, "timings": timings, "next_eval": next_eval,
-                      "rng": _rng_state(),
-                      **({"success_buffer": success_buffer.state_dict()} if success_buffer is not None else {})},
-                     ckpt_path)
+                      "rng": _rng_state()}, ckpt_path)
 
     collect_policy = collection_policy(ac.exploration_policy, device)  # collection runs on CPU
     collector = make_collector(
@@ -259,10 +250,6 @@ def train_ddpg(
         optim_actor.load_state_dict(state["optim_actor"])
         optim_critic.load_state_dict(state["optim_critic"])
         buffer.load_state_dict(state["buffer"])
-        if success_buffer is not None:
-            if "success_buffer" not in state:
-                raise ValueError(f"{ckpt_path}: checkpoint without the success buffer its config asks for")
-            success_buffer.load_state_dict(state["success_buffer"])
         frames, cycle, curve, timings = state["frames"], state["cycle"], state["curve"], state["timings"]
         next_eval = state["next_eval"]
         _set_rng_state(state["rng"])
@@ -322,10 +309,6 @@ def train_ddpg(
                 collector.set_seed(cfg.seed * 1_000_003 + cycle)
             batch = next(it)
             writer.extend(batch.select(*TRANSITION_KEYS))
-            if success_writer is not None:
-                won = successful_episodes(batch)
-                if won is not None:
-                    success_writer.extend(won.select(*TRANSITION_KEYS))
             guided = 0
             if cycle < cfg.guide_cycles:
                 episode = guide(cfg.seed * 1_000_003 + 500_000 + cycle)
@@ -339,19 +322,12 @@ def train_ddpg(
             stats = actor_stats = None
             if cfg.n_steps_frames:  # n-step returns early on, one-step from n_steps_frames on
                 buffer.n_steps = cfg.n_steps if frames < cfg.n_steps_frames else 1
-            own_ready = success_buffer is not None and len(success_buffer) >= cfg.success_batch_size
             for k in range(cfg.updates_per_cycle):
-                cloned = []  # rows marked is_demo: the demos, and the agent's own successes
                 if cfg.demo_batch_size:  # the demo buffer may sit on another device than the learner
-                    cloned.append(sample_with_demos(buffer, demo_buffer, 0, cfg.demo_batch_size).to(device))
-                if own_ready:
-                    cloned.append(sample_with_demos(buffer, success_buffer, 0, cfg.success_batch_size).to(device))
-                if cloned:
-                    for rows in cloned:
-                        if buffer.n_steps > 1 and buffer.steps_key not in rows.keys(True):  # cloned rows: one-step
-                            rows.set(buffer.steps_key, torch.ones(*rows.shape, 1, dtype=torch.long, device=device))
-                    agent_rows = sample_with_demos(buffer, buffer, cfg.batch_size, 0)  # is_demo False
-                    sample = torch.cat([agent_rows, *cloned], 0)
+                    demo_rows = sample_with_demos(buffer, demo_buffer, 0, cfg.demo_batch_size).to(device)
+                    if buffer.n_steps > 1 and buffer.steps_key not in demo_rows.keys(True):  # demos stay one-step
+                        demo_rows.set(buffer.steps_key, torch.ones(*demo_rows.shape, 1, dtype=torch.long, device=device))
+                    sample = torch.cat([sample_with_demos(buffer, demo_buffer, cfg.batch_size, 0), demo_rows], 0)
                 else:
                     sample = buffer.sample()
                 train_actor = frames >= cfg.actor_frozen_frames and k % cfg.policy_delay == 0
@@ -437,36 +413,6 @@ def load_policy(path: str | Path, *, device: str | torch.device = "cpu") -> Any:
     actor = ac.actor.to(device).eval()
     actor.tbc_config, actor.tbc_frames = cfg, int(state["frames"])
     return actor
-
-
-def successful_episodes(batch: Any) -> Any:
-    """The whole episodes of a collector batch that end in success, as one ``[N]`` TensorDict (or ``None``).
-
-    ``batch`` is ``[T]`` or ``[*envs, T]`` with time last; each row is cut at ``("next", "done")``, and an
-    episode counts when its last step has ``("next", "is_success")`` set. An unfinished piece at a row's
-    end is left out (the trainer's batches hold whole episodes).
-
-    Example:
-        >>> import torch
-        >>> from tensordict import TensorDict
-        >>> from tbc.training.ddpg import successful_episodes
-        >>> done = torch.tensor([[0, 1, 0, 1]], dtype=torch.bool).unsqueeze(-1)
-        >>> win = torch.tensor([[0.0, 0.0, 0.0, 1.0]])
-        >>> batch = TensorDict({"x": torch.arange(4.0)[None], "next": {"done": done, "is_success": win}}, [1, 4])
-        >>> successful_episodes(batch)["x"].tolist()
-        [2.0, 3.0]
-    """
-    rows = batch.reshape(-1, batch.shape[-1]) if batch.batch_dims > 1 else batch.unsqueeze(0)
-    done = rows.get(("next", "done")).reshape(rows.shape).bool()
-    success = rows.get(("next", "is_success")).reshape(rows.shape) > 0.5
-    pieces = []
-    for i in range(rows.shape[0]):
-        start = 0
-        for end in (torch.nonzero(done[i]).flatten() + 1).tolist():
-            if success[i, end - 1]:
-                pieces.append(rows[i, start:end])
-            start = end
-    return torch.cat(pieces, 0) if pieces else None
 
 
 def _update(loss, optim_actor, optim_critic, sample, *, train_actor: bool = True):
