@@ -1,11 +1,12 @@
 """`BatchedGoalEnv`: several copies of a tbc goal-env stepped side by side in one process, as one TorchRL env.
 
-TorchRL's :class:`~torchrl.envs.GymEnv` (what :func:`tbc.envs.make_env` builds) spends about 1.3-2 ms per
-step on this machine converting between gymnasium and TensorDicts, more than the 0.8 ms MuJoCo takes for a
-Fetch step (``benchmarks/collection_cost.py``); a :class:`~torchrl.envs.SerialEnv` of two of them pays that
-for every sub-env and is slower still. :class:`BatchedGoalEnv` steps ``num_envs`` tbc
-:class:`~tbc.envs.ManipulationEnv` directly (no gymnasium wrappers) and builds *one* TensorDict per step for
-all of them, so the per-step conversion is paid once per batch and the policy runs once per batch.
+In TorchRL's :class:`~torchrl.collectors.Collector` a collected step costs about 1-1.3 ms more than the MuJoCo
+step and the policy call together (FetchPush, this machine; ``benchmarks/collection_cost.py``): the env's
+``step``, the collector's bookkeeping, the policy's TensorDict plumbing, whatever the env class (one
+:class:`BatchedGoalEnv` costs what :func:`tbc.envs.make_env`'s ``GymEnv`` costs). :class:`BatchedGoalEnv` steps
+``num_envs`` tbc :class:`~tbc.envs.ManipulationEnv` directly (no gymnasium wrappers) and builds *one* TensorDict
+per step for all of them, so that machinery and the policy call are paid once per ``num_envs`` steps: 1.5x
+faster collection with 2 FetchPush envs, 1.8x with 4. A :class:`~torchrl.envs.SerialEnv` pays it per sub-env.
 
 It writes the keys :func:`tbc.envs.make_env` writes (``observation``, ``achieved_goal``, ``desired_goal``,
 ``is_success``, ``step_count``, ``reward``, ``done``, ``terminated``, ``truncated``), with a leading batch
