@@ -285,9 +285,10 @@ class DDPGConfig:
         if self.num_envs > 1 and self.collector == "ray":
             raise ValueError("DDPGConfig.num_envs > 1 is for the local collectors, not collector='ray'")
         if self.episodes_per_cycle % (self.num_workers * self.num_envs):
+            of = (f"num_workers ({self.num_workers})" if self.num_envs == 1
+                  else f"num_workers * num_envs ({self.num_workers} * {self.num_envs})")
             raise ValueError(f"DDPGConfig.episodes_per_cycle ({self.episodes_per_cycle}) must be a multiple of "
-                             f"num_workers * num_envs ({self.num_workers} * {self.num_envs}): each env collects "
-                             "whole episodes")
+                             f"{of}: each env collects whole episodes")
         if self.ray_address is not None and (self.collector != "ray" or not isinstance(self.ray_address, str)):
             raise ValueError(f"DDPGConfig.ray_address must be a str and needs collector='ray', got "
                              f"{self.ray_address!r} with collector={self.collector!r}")
