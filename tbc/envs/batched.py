@@ -81,6 +81,7 @@ class BatchedGoalEnv(EnvBase):
         self.env_id, self.num_envs, self.max_steps = env_id, num_envs, steps
         self._envs = envs
         self._count = np.zeros(num_envs, dtype=np.int64)
+        self._success = np.zeros(num_envs, dtype=np.float32)
         self._last: list[dict[str, np.ndarray]] = [{} for _ in range(num_envs)]
         space = envs[0].observation_space
         n = (num_envs,)
@@ -116,13 +117,12 @@ class BatchedGoalEnv(EnvBase):
         which = range(self.num_envs) if mask is None else np.flatnonzero(mask.reshape(self.num_envs).numpy())
         for i in which:
             seed = None if self._seed is None else self._seed * self.num_envs + int(i)
-            obs, _ = self._envs[i].reset(seed=seed)
+            obs, info = self._envs[i].reset(seed=seed)
             self._last[i] = obs
             self._count[i] = 0
+            self._success[i] = info["is_success"]
         self._seed = None  # a seed applies to the next reset of each sub-env only, as in gymnasium
-        success = np.array([self._envs[i]._info(o, unstable=False)["is_success"] for i, o in enumerate(self._last)],
-                           dtype=np.float32)
-        fields = self._obs_td(self._last, success)
+        fields = self._obs_td(self._last, self._success.copy())
         false = torch.zeros(self.num_envs, 1, dtype=torch.bool)
         fields.update(done=false, terminated=false.clone(), truncated=false.clone())
         return TensorDict(fields, batch_size=self.batch_size)
@@ -130,15 +130,14 @@ class BatchedGoalEnv(EnvBase):
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         actions = tensordict.get("action").detach().cpu().numpy()
         reward = np.empty((self.num_envs, 1), dtype=np.float32)
-        success = np.empty(self.num_envs, dtype=np.float32)
         truncated = np.empty((self.num_envs, 1), dtype=bool)
         for i, env in enumerate(self._envs):
             obs, r, _, trunc, info = env.step(actions[i])
             self._last[i] = obs
             self._count[i] += 1
-            reward[i, 0], success[i] = r, info["is_success"]
+            reward[i, 0], self._success[i] = r, info["is_success"]
             truncated[i, 0] = trunc or self._count[i] >= self.max_steps
-        fields = self._obs_td(self._last, success)
+        fields = self._obs_td(self._last, self._success.copy())
         trunc = torch.from_numpy(truncated)
         fields.update(reward=torch.from_numpy(reward), done=trunc, truncated=trunc.clone(),
                       terminated=torch.zeros_like(trunc))
