@@ -172,6 +172,61 @@ def test_demo_her_ratio_sets_the_demo_buffers_relabelling(tmp_path, monkeypatch)
     assert (~relabelled).sum() > 0.5 * relabelled.numel()  # None: the agent's her_ratio (0.8) relabels them
 
 
+def test_reward_threshold_is_the_training_reward_only(tmp_path, monkeypatch):
+    import tbc.training
+    from tbc.pipeline.tbc_training import train_tbc
+
+    with pytest.raises(ValueError, match="reward_threshold must be None or a radius > 0"):
+        DDPGConfig("tbc/FetchPush-v0", reward_threshold=0.0)
+    with pytest.raises(ValueError, match="reward_threshold must be None or a radius > 0"):
+        DDPGConfig("tbc/FetchPush-v0", reward_threshold=True)
+    with pytest.raises(ValueError, match="both set the success radius"):
+        DDPGConfig("tbc/FetchPush-v0", reward_threshold=0.03, make_kwargs={"distance_threshold": 0.04})
+    assert DDPGConfig("tbc/FetchPush-v0").train_make_kwargs == {}
+
+    # the demos' stored rewards (recorded at 0.05) follow the training radius; the DemoSet is not modified
+    demos = _scripted_demo()
+    stored = demos.transitions["next", "reward"].clone()
+    d = (demos.transitions["next", "achieved_goal"] - demos.transitions["desired_goal"]).norm(dim=-1)
+    monkeypatch.setattr(tbc.training, "train_ddpg", lambda cfg, out, demo_buffer=None, **kw: demo_buffer)
+    cfg = DDPGConfig.from_dict({**TINY, "demo_batch_size": 64, "demo_her_ratio": 0.0, "reward_threshold": 0.02})
+    rb = train_tbc(cfg, demos, tmp_path / "tbc", progress=False)
+    assert torch.equal(demos.transitions["next", "reward"], stored)
+    assert rb._storage[: len(rb)]["next", "reward"].squeeze(-1).tolist() == ((d < 0.02).float() - 1).tolist()
+    assert torch.equal(stored.squeeze(-1), (d < 0.05).float() - 1)
+    assert (d < 0.05).sum() > (d < 0.02).sum()  # the scripted push ends within 5 cm but passes through 2-5 cm
+
+    # a run (a wide radius, so that the two disagree on some rows): the agent's stored rewards are at the
+    # training radius, the evaluation at the env's 0.05
+    monkeypatch.undo()
+    import tbc.training.ddpg as ddpg
+
+    seen = {}
+    build, evaluate = ddpg._build, ddpg.evaluate_policy
+
+    def spy_build(cfg, env, device=None):
+        out = build(cfg, env, device)
+        seen["buffer"] = out[1]
+        return out
+
+    def spy_evaluate(actor, env_id, *, env=None, **kw):
+        seen["eval_threshold"] = env.unwrapped.distance_threshold
+        return evaluate(actor, env_id, env=env, **kw)
+
+    monkeypatch.setattr(ddpg, "_build", spy_build)
+    monkeypatch.setattr(ddpg, "evaluate_policy", spy_evaluate)
+    res = train_ddpg({**TINY, "total_frames": 200, "reward_threshold": 0.3}, tmp_path / "run", progress=False)
+    assert res.frames == 200 and seen["eval_threshold"] == 0.05
+    rows = seen["buffer"]._storage[: len(seen["buffer"])]
+    d = (rows["next", "achieved_goal"] - rows["desired_goal"]).norm(dim=-1)
+    assert torch.equal(rows["next", "reward"].squeeze(-1), (d < 0.3).float() - 1)
+    assert ((d >= 0.05) & (d < 0.3)).any()  # rows where the two radii disagree
+    batch = seen["buffer"].sample()  # relabelled rows too: the HER reward is the training one
+    d = (batch["next", "achieved_goal"] - batch["desired_goal"]).norm(dim=-1)
+    assert torch.equal(batch["next", "reward"].squeeze(-1), (d < 0.3).float() - 1)
+    assert ((d >= 0.05) & (d < 0.3)).any()
+
+
 def test_bc_pretraining_clones_the_demos(tmp_path):
     from tbc.pipeline import make_demo_buffer
 

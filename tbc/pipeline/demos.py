@@ -159,8 +159,18 @@ def generate_demos(translator: Translator, n_demos: int, *, seed: int = 0, max_a
     return DemoSet(torch.cat(kept), len(kept), attempts, steps)
 
 
-def make_demo_buffer(demos: DemoSet, *, batch_size: int, threshold: float = 0.05, her_ratio: float = 0.8):
+def make_demo_buffer(demos: DemoSet, *, batch_size: int, threshold: float = 0.05, her_ratio: float = 0.8,
+                     recompute_rewards: bool = False):
     """A HER buffer holding the demos (relabelled at sample time, as the agent's buffer).
+
+    Args:
+        demos: The demonstrations.
+        batch_size: The buffer's default sample size.
+        threshold: Success radius (m) of the relabelling reward.
+        her_ratio: Share of relabelled samples.
+        recompute_rewards: Replace the stored ``("next", "reward")`` by the sparse reward at ``threshold``
+            (the demos were recorded with the env's radius; a run that trains on another radius, see
+            ``DDPGConfig.reward_threshold``, needs its un-relabelled rows to agree). The demos are not modified.
 
     Example:
         >>> import torch
@@ -185,5 +195,9 @@ def make_demo_buffer(demos: DemoSet, *, batch_size: int, threshold: float = 0.05
     rb = make_her_buffer(GoalReward(threshold), max(n, batch_size), batch_size, her_ratio=her_ratio)
     from tbc.training.ddpg import TRANSITION_KEYS
 
-    rb.extend(demos.transitions.select(*TRANSITION_KEYS, strict=False))
+    rows = demos.transitions.select(*TRANSITION_KEYS, strict=False)
+    if recompute_rewards:
+        rows = rows.clone()
+        rows.set(("next", "reward"), GoalReward(threshold)(rows).to(rows.get(("next", "reward")).dtype))
+    rb.extend(rows)
     return rb

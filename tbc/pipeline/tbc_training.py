@@ -170,6 +170,7 @@ def train_tbc(config, demos: DemoSet, out_dir: str | Path, *, translator: Transl
         >>> cfg.pretrain_updates
         3000
     """
+    from tbc.envs import reward_fn
     from tbc.training import train_ddpg
 
     if config.demo_batch_size < 1:
@@ -177,7 +178,12 @@ def train_tbc(config, demos: DemoSet, out_dir: str | Path, *, translator: Transl
     if config.guide_cycles and translator is None:
         raise ValueError("DDPGConfig.guide_cycles > 0 needs a translator")
     her_ratio = config.her_ratio if config.demo_her_ratio is None else config.demo_her_ratio
-    buffer = make_demo_buffer(demos, batch_size=config.demo_batch_size, her_ratio=her_ratio)
+    if config.reward_threshold is None:
+        buffer = make_demo_buffer(demos, batch_size=config.demo_batch_size, her_ratio=her_ratio,
+                                  threshold=reward_fn(config.env_id, **config.make_kwargs).threshold)
+    else:  # the demos were recorded with the env's radius: their stored rewards follow the training one
+        buffer = make_demo_buffer(demos, batch_size=config.demo_batch_size, her_ratio=her_ratio,
+                                  threshold=config.reward_threshold, recompute_rewards=True)
     return train_ddpg(config, out_dir, demo_buffer=buffer, demo_frames=demos.student_steps,
                       guide=None if translator is None else translator.run, progress=progress, extend=extend,
                       stop_at_success=stop_at_success)

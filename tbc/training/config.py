@@ -102,6 +102,11 @@ class DDPGConfig:
             rounding than the default Adam, so runs differ from unfused ones bit for bit. Off by default so
             that configs saved before the field existed keep meaning what they trained with.
         make_kwargs: Extra keyword arguments for the env.
+        reward_threshold: Success radius (m) of the *training* reward only: the collection envs get it as
+            ``distance_threshold`` (so the rewards they store and the HER relabelling use it, and
+            :func:`tbc.pipeline.train_tbc` recomputes the demos' stored rewards with it), while evaluation
+            keeps the env's own radius (``make_kwargs``, 0.05 by default). A radius below the evaluated one
+            asks the policy to end nearer the goal than it is scored on. ``None`` (the default): the env's.
         device: Learner device (networks, optimisers, replay storage, losses): ``"auto"`` (CUDA when
             available, else CPU), ``"cpu"``, ``"cuda"`` or ``"cuda:N"``. Collection always runs on CPU.
         collector: Collection backend of :func:`tbc.collectors.make_collector`: ``"single"`` (one env in
@@ -178,6 +183,7 @@ class DDPGConfig:
     motion_axis_weights: tuple[float, ...] | None = None
     motion_floor: float | None = None
     make_kwargs: dict[str, Any] = field(default_factory=dict)
+    reward_threshold: float | None = None
     device: str = "auto"
     collector: str = "single"
     num_workers: int = 1
@@ -221,6 +227,15 @@ class DDPGConfig:
                 raise TypeError(f"DDPGConfig.{name} must be a bool, got {getattr(self, name)!r}")
         if not isinstance(self.make_kwargs, dict):
             raise TypeError(f"DDPGConfig.make_kwargs must be a dict, got {self.make_kwargs!r}")
+        if self.reward_threshold is not None:
+            if isinstance(self.reward_threshold, bool) or not isinstance(self.reward_threshold, (int, float)) \
+                    or not self.reward_threshold > 0:
+                raise ValueError(f"DDPGConfig.reward_threshold must be None or a radius > 0 (m), "
+                                 f"got {self.reward_threshold!r}")
+            if "distance_threshold" in self.make_kwargs:
+                raise ValueError("DDPGConfig.reward_threshold and make_kwargs['distance_threshold'] both set the "
+                                 "success radius: give one (reward_threshold for training only, make_kwargs for "
+                                 "training and evaluation)")
         for name in ("seed", "eval_seed"):
             if getattr(self, name) < 0:
                 raise ValueError(f"DDPGConfig.{name} must be >= 0, got {getattr(self, name)!r}")
@@ -300,6 +315,19 @@ class DDPGConfig:
             raise ValueError(f"unknown env id {self.env_id!r}; valid tbc ids: {list(tbc.envs.ENV_IDS)}")
         if not all(isinstance(h, int) and h > 0 for h in self.hidden):
             raise ValueError(f"DDPGConfig.hidden must be positive ints, got {self.hidden!r}")
+
+    @property
+    def train_make_kwargs(self) -> dict[str, Any]:
+        """The env keyword arguments of the collection envs: ``make_kwargs`` with ``reward_threshold``.
+
+        Example:
+            >>> from tbc.training import DDPGConfig
+            >>> DDPGConfig("tbc/FetchPush-v0", reward_threshold=0.03).train_make_kwargs
+            {'distance_threshold': 0.03}
+        """
+        if self.reward_threshold is None:
+            return dict(self.make_kwargs)
+        return {**self.make_kwargs, "distance_threshold": float(self.reward_threshold)}
 
     def random_eps_at(self, frames: int) -> float:
         """The share of random actions for collection after ``frames`` online env steps.

@@ -210,7 +210,7 @@ def train_ddpg(
     torch.manual_seed(cfg.seed)
     np.random.seed(cfg.seed)
     random.seed(cfg.seed)
-    env = make_env(cfg.env_id, **cfg.make_kwargs)
+    env = make_env(cfg.env_id, **cfg.train_make_kwargs)  # the training reward (evaluation: make_kwargs)
     steps_per_episode = int(env.transform[-1].max_steps)
     frames_per_cycle = cfg.episodes_per_cycle * steps_per_episode
     ac, buffer, loss, updater, optim_actor, optim_critic = _build(cfg, env, device)
@@ -227,7 +227,7 @@ def train_ddpg(
     collect_policy = collection_policy(ac.exploration_policy, device)  # collection runs on CPU
     collector = make_collector(
         EnvFactory(cfg.env_id, threads=None if cfg.collector == "single" else 1, num_envs=cfg.num_envs,
-                   **cfg.make_kwargs),
+                   **cfg.train_make_kwargs),
         collect_policy, frames_per_batch=frames_per_cycle, total_frames=-1, backend=cfg.collector,
         num_workers=cfg.num_workers, ray_address=cfg.ray_address, reset_at_each_iter=True,
         exploration_type=ExplorationType.RANDOM, auto_register_policy_transforms=False)
