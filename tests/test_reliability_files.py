@@ -311,9 +311,9 @@ def _ddpg_atomic_save(obj, path):
 
 
 def _twins_atomic_write(obj, path):
-    from tbc.data.twins import _atomic_write
+    from tbc.data.twins import atomic_write_text  # what generate_twins writes meta.json and config.json with
 
-    _atomic_write(Path(path), json.dumps({"x": 1}))
+    atomic_write_text(json.dumps({"x": 1}), Path(path))
 
 
 SAVERS = {

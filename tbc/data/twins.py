@@ -26,6 +26,7 @@ import torch
 from tensordict import TensorDict
 from tqdm import tqdm
 
+from tbc._io import atomic_write_text
 from tbc._version import __version__
 
 __all__ = ["TwinConfig", "TwinDataset", "generate_twins"]
@@ -347,7 +348,7 @@ def generate_twins(config: TwinConfig, out_dir: str | Path, *, progress: bool = 
         if not same:
             raise ValueError(f"{root} holds a twin dataset with a different config {saved}; use another folder")
     else:
-        _atomic_write(cfg_file, json.dumps(asdict(config), indent=2))
+        atomic_write_text(json.dumps(asdict(config), indent=2), cfg_file)
     for stale in (root / "chunks").glob(".tmp_chunk_*"):
         shutil.rmtree(stale, ignore_errors=True)
 
@@ -429,13 +430,6 @@ def _generate_with_collector(config: TwinConfig, root: Path, done: set[int], kep
         chunks.close()
 
 
-def _atomic_write(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    with os.fdopen(fd, "w") as f:
-        f.write(text)
-    os.replace(tmp, path)
-
-
 def _write_meta(root: Path, config: TwinConfig) -> None:
     import gymnasium as gym
 
@@ -459,7 +453,7 @@ def _write_meta(root: Path, config: TwinConfig) -> None:
         "counts": counts,
         "rejection_rate": 1.0 - counts["kept"] / max(counts["attempts"], 1),
     }
-    _atomic_write(root / "meta.json", json.dumps(meta, indent=2))
+    atomic_write_text(json.dumps(meta, indent=2), root / "meta.json")
 
 
 class TwinDataset:

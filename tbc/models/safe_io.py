@@ -22,13 +22,14 @@ from __future__ import annotations
 
 import hashlib
 import os
-import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
+
+from tbc._io import atomic_write
 
 __all__ = ["atomic_save", "digest"]
 
@@ -101,17 +102,4 @@ def atomic_save(obj: Any, path: str | os.PathLike) -> Path:
         ...     sorted(os.listdir(d)), torch.load(p)["x"].tolist()
         (['f.pt'], [1.0, 1.0])
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            torch.save(obj, f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
+    return atomic_write(path, lambda f: torch.save(obj, f), binary=True, fsync=True)

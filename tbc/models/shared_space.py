@@ -50,7 +50,6 @@ import copy
 import json
 import math
 import os
-import tempfile
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields
@@ -61,6 +60,7 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
+from tbc._io import atomic_write_text
 from tbc._version import __version__
 from tbc.alignment import aligned_pairs, dtw_batch, linear_path
 from tbc.models.paired_autoencoder import ACTIVATIONS, PairedAutoencoder, PairedLoss
@@ -313,19 +313,6 @@ class _Split:
             "cross_b_to_a": float(cross_ba),
             "sim": float((za - zb).pow(2).sum(-1).mean()),
         }
-
-
-def _write_json_atomic(path: Path, data: dict[str, Any]) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(data, f, indent=1)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def _save_checkpoint(path: Path, body: dict[str, Any]) -> None:
@@ -622,7 +609,7 @@ def train_shared_space(
             history.append(metrics)
             record["best_cycle"], record["best_score"] = best_cycle, best_score
             if history_path is not None:
-                _write_json_atomic(Path(history_path), record)
+                atomic_write_text(json.dumps(record, indent=1), history_path)
             if ckpt is not None:
                 _save_checkpoint(ckpt, {
                     **identity, "cycles_done": cycle + 1, "model": model.state_dict(),
