@@ -121,7 +121,9 @@ class DDPGConfig:
             the same (whole episodes, the current policy, no lag) but cost less time per env step: with 2,
             2.08 against 3.12 ms per collected FetchPush step (1.50x; 4: 1.83x;
             ``benchmarks/results/collection_cost.json``). The envs' random streams differ from
-            ``num_envs=1``, so runs are not bit-identical to it, and its learning curves are not measured yet.
+            ``num_envs=1``, so runs are not bit-identical to it. Learning: the ``fetch_push`` recipe with 2 reached
+            0.9 on FetchPush at 200 k / 200 k / 180 k steps (seeds 0-2; 160 k / 160 k / not within 200 k with 1;
+            ``BENCHMARKS.md``, *Several envs in one collector process*).
         ray_address: Ray cluster to join with ``collector="ray"`` (``"auto"`` on a cluster node,
             ``"ray://head:10001"`` for Ray Client); ``None`` starts a local Ray instance unless this
             process already called ``ray.init``.
