@@ -364,3 +364,4 @@ def test_twins_failed_metadata_write_keeps_previous_file(tmp_path, monkeypatch):
         _twins_atomic_write(None, path)
     monkeypatch.undo()
     assert json.loads(path.read_text()) == {"good": True}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["meta.json"]  # the temporary file is removed
