@@ -106,7 +106,9 @@ class DDPGConfig:
             ``distance_threshold`` (so the rewards they store and the HER relabelling use it, and
             :func:`tbc.pipeline.train_tbc` recomputes the demos' stored rewards with it), while evaluation
             keeps the env's own radius (``make_kwargs``, 0.05 by default). A radius below the evaluated one
-            asks the policy to end nearer the goal than it is scored on. ``None`` (the default): the env's.
+            asks the policy to end nearer the goal than it is scored on: 0.03 took YumiConstrainedPush from
+            scratch to 0.9 in 100 k / 90 k / 100 k steps against 120 k / 130 k / 120 k (seeds 0-2, polyak 0.8),
+            and did not speed TBC (``BENCHMARKS.md``). ``None`` (the default): the env's.
         device: Learner device (networks, optimisers, replay storage, losses): ``"auto"`` (CUDA when
             available, else CPU), ``"cpu"``, ``"cuda"`` or ``"cuda:N"``. Collection always runs on CPU.
         collector: Collection backend of :func:`tbc.collectors.make_collector`: ``"single"`` (one env in
