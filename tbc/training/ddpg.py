@@ -296,8 +296,8 @@ def train_ddpg(
                 logger.log_scalar("eval/success", ev["success"], step=frames + demo_frames)
                 logger.log_scalar("eval/min_grip_object_distance", ev["min_grip_object_distance"], step=frames + demo_frames)
                 bar.set_postfix(success=f"{ev['success']:.2f}")
-                (out / "curve.json").write_text(json.dumps({"curve": curve, "timings": timings, "frames": frames,
-                                                            "finished": False}, indent=2))
+                _atomic_write_text(json.dumps({"curve": curve, "timings": timings, "frames": frames,
+                                               "finished": False}, indent=2), out / "curve.json")
                 next_eval += cfg.eval_every
                 if stop_at_success is not None and ev["success"] >= stop_at_success and frames < cfg.total_frames:
                     stopped = ev["success"]
@@ -356,7 +356,7 @@ def train_ddpg(
     summary = {"curve": curve, "timings": timings, "frames": frames, "finished": stopped is None}
     if stopped is not None:
         summary["stopped_at_success"] = stopped
-    (out / "curve.json").write_text(json.dumps(summary, indent=2))
+    _atomic_write_text(json.dumps(summary, indent=2), out / "curve.json")
     _plot_curve(curve, out / "curve.png", title=cfg.env_id)
     return TrainResult(curve=curve, frames=frames, timings=timings, actor=ac.actor, out_dir=out,
                        extra={"device": str(device), "collector": cfg.collector, "num_workers": cfg.num_workers,
