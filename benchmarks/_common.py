@@ -167,6 +167,9 @@ def add_tracker_arguments(parser: Any) -> None:
     parser.add_argument("--retry", action="store_true",
                         help="the teacher demonstrates a correction when it is done and the student's object is "
                              "off the goal (tbc.pipeline.Translator's retry; off: the thesis)")
+    parser.add_argument("--sync-object", action="store_true",
+                        help="before every teacher step the teacher's object is moved to the student's "
+                             "(tbc.pipeline.Translator's sync_object; off: the thesis)")
     parser.add_argument("--pusher-gap", type=float, default=None,
                         help="YuMi-constrained students push with one gripper, the other this far (m) along y "
                              "(tbc.pipeline.Translator's pusher_gap; off: the decoded grippers)")

@@ -95,7 +95,7 @@ def main() -> None:
             tr = build_translator(f"tbc/{args.teacher}{task}-v0", f"tbc/{args.student}{task}-v0", ens,
                                   anchor=args.anchor, hold=args.hold, gain=args.gain, feedforward=args.feedforward,
                                   feedforward_source=args.feedforward_source,
-                                  blocked_phases=tuple(args.blocked_phases), retry=args.retry, pusher_gap=args.pusher_gap)
+                                  blocked_phases=tuple(args.blocked_phases), retry=args.retry, pusher_gap=args.pusher_gap, sync_object=args.sync_object)
             splits = (("val", 8_000_000, args.val_episodes), ("test", 9_000_000, args.episodes))
             for split, first, n in splits[:1] if args.val_only else splits:
                 zs = tr.zero_shot(range(first, first + n))
@@ -108,7 +108,7 @@ def main() -> None:
                         "anchor": args.anchor, "hold": args.hold, "val_episodes": args.val_episodes,
                         "episodes": 0 if args.val_only else args.episodes, "gain": args.gain,
                         "feedforward": args.feedforward, "feedforward_source": args.feedforward_source,
-                        "blocked_phases": list(args.blocked_phases), "retry": args.retry, "pusher_gap": args.pusher_gap,
+                        "blocked_phases": list(args.blocked_phases), "retry": args.retry, "sync_object": args.sync_object, "pusher_gap": args.pusher_gap,
                         # with --models the members were trained elsewhere: their files hold their settings
                         "shared_space": None if args.models else json.loads(json.dumps(cfg.__dict__, default=str))})
 

@@ -109,7 +109,7 @@ def main() -> None:
     for task in args.tasks:
         tr = build_translator(f"tbc/{args.teacher}{args.teacher_task or task}-v0", f"tbc/{args.student}{task}-v0", model, gain=args.gain,
                               anchor=args.anchor, hold=args.hold, squeeze_below=args.squeeze_below,
-                              feedforward=args.feedforward, feedforward_source=args.feedforward_source, blocked_phases=tuple(args.blocked_phases), retry=args.retry, pusher_gap=args.pusher_gap,
+                              feedforward=args.feedforward, feedforward_source=args.feedforward_source, blocked_phases=tuple(args.blocked_phases), retry=args.retry, pusher_gap=args.pusher_gap, sync_object=args.sync_object,
                               **(press if task == "PickAndPlaceButton" else {}))
         zs = tr.zero_shot(range(args.eval_seed, args.eval_seed + args.episodes))
         key = task.lower() if args.teacher_task in (None, task) else f"{task.lower()}_by_{args.teacher_task.lower()}"
@@ -124,7 +124,7 @@ def main() -> None:
                         "hold": args.hold, "squeeze_below": args.squeeze_below, "teacher_task": args.teacher_task,
                         "parked_at_start": args.parked_at_start, "press_dwell": args.press_dwell,
                         "press_lift": args.press_lift,
-                        "blocked_phases": list(args.blocked_phases), "retry": args.retry, "pusher_gap": args.pusher_gap,
+                        "blocked_phases": list(args.blocked_phases), "retry": args.retry, "sync_object": args.sync_object, "pusher_gap": args.pusher_gap,
                         "history": json.loads(json.dumps(history, default=float)), "episodes": args.episodes})
 
 

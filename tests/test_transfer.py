@@ -385,6 +385,32 @@ def test_retry_moves_the_teachers_object_to_the_students_when_the_teacher_is_don
     assert plain.run(seed=0).retries == 0
 
 
+def test_sync_object_puts_the_teachers_object_on_the_students_before_every_teacher_step():
+    """sync_object=True: from its second step on, the teacher acts with its object at the student's (x, y)."""
+    ae = PairedAutoencoder(28, 36)
+    ae.fit_scalers(torch.randn(64, 28), torch.randn(64, 36))
+    tr = build_translator("tbc/FetchPush-v0", "tbc/YumiConstrainedPush-v0", ae, anchor=True, sync_object=True)
+    tu, su = tr.teacher_env.unwrapped, tr.student_env.unwrapped
+    seen, student = [], []
+    act, step = tr.teacher.act, tr.student_env.step
+
+    def recording_act(t_obs, first=False):
+        seen.append(tu.robot.to_table(tu.task.object_state(tu.data).pos)[:2].copy())
+        return act(t_obs, first=first)
+
+    def recording_step(action):
+        out = step(action)
+        student.append(su.robot.to_table(np.asarray(out[0]["achieved_goal"], dtype=np.float64))[:2])
+        return out
+
+    tr.teacher.act, tr.student_env.step = recording_act, recording_step
+    ep = tr.run(seed=4)
+    assert ep.steps == len(student) and len(seen) >= 10
+    np.testing.assert_allclose(np.array(seen[1:]), np.array(student[:len(seen) - 1]), atol=1e-5)
+    with pytest.raises(TypeError, match="sync_object must be a bool, got int"):
+        build_translator("tbc/FetchPush-v0", "tbc/YumiConstrainedPush-v0", ae, sync_object=1)
+
+
 def test_move_object_checks_its_input():
     import gymnasium as gym
 

@@ -86,6 +86,13 @@ class Translator:
             student's object is, so the scripted teacher plans and demonstrates the correction, which the
             student then tracks. The teacher acts on the student's outcome, not on its own: off by default
             (the thesis runs the two simulators independently); needs a teacher with a ``"hold"`` phase.
+        sync_object: Close the loop on every step: before the teacher acts (from its second step on), its
+            object is moved to the student's object's table-frame x and y (its height and orientation kept, its
+            velocity zeroed), so that the scripted teacher always plans for the object the student has, and the
+            object-anchored target (``anchor``) sits on the student's object. The teacher's arm keeps its own
+            simulation. Like ``retry`` (which it contains: a teacher that re-plans in its hold phase sees the
+            student's outcome anyway), the teacher acts on the student's state; off by default (the thesis runs
+            the two simulators independently).
         pusher_gap: ``None`` (the decoded grippers, the thesis) or a gap in metres, for a YuMi-constrained
             student on push tasks: one gripper goes on the decoded grasp point (where a one-fingered pusher
             such as Fetch's gripper is) and the other ``pusher_gap`` m away along y, on the side towards which
@@ -102,7 +109,7 @@ class Translator:
                  parked_at_start: bool = False,
                  blocked: tuple[tuple[str, ...], tuple[str, ...]] | None = None,
                  feedforward_source: str = "target", retry: bool = False,
-                 pusher_gap: float | None = None) -> None:
+                 pusher_gap: float | None = None, sync_object: bool = False) -> None:
         if feedforward_source not in ("target", "teacher"):
             raise ValueError(f"feedforward_source must be 'target' or 'teacher', got {feedforward_source!r}")
         self.feedforward_source = feedforward_source
@@ -132,6 +139,9 @@ class Translator:
             raise ValueError(f"retry needs a teacher with a 'hold' phase; {type(teacher).__name__} has "
                              f"{list(getattr(teacher, 'phases', ()))}")
         self.retry = bool(retry)
+        if not isinstance(sync_object, bool):
+            raise TypeError(f"sync_object must be a bool, got {type(sync_object).__name__}")
+        self.sync_object = sync_object
         if pusher_gap is not None:
             from tbc.controllers.diff_ik import GAP_RANGE
 
@@ -192,6 +202,8 @@ class Translator:
                 t_grip = tu.robot.grip_pos(tu.data).copy()
                 if self.retry and not first and self.teacher.phase(0) == "hold" and self._student_off(s_obs):
                     t_obs, retries = self._move_teacher_object(s_obs), retries + 1
+                elif self.sync_object and not first:
+                    t_obs = self._move_teacher_object(s_obs)
                 t_action = self.teacher.act(t_obs, first=first)
                 t_obs, _, t_term, t_trunc, _ = t_env.step(t_action)
                 t_done = t_term or t_trunc
@@ -260,7 +272,7 @@ class Translator:
         return bool(gap > self.student_env.unwrapped.distance_threshold)
 
     def _move_teacher_object(self, s_obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        """``retry``: the teacher's object to the student's object's table-frame x, y; the new teacher observation."""
+        """``retry`` and ``sync_object``: the teacher's object to the student's object's table-frame x, y; the new teacher observation."""
         tu, su = self.teacher_env.unwrapped, self.student_env.unwrapped
         pos = tu.robot.to_table(tu.task.object_state(tu.data).pos)
         pos[:2] = su.robot.to_table(np.asarray(s_obs["achieved_goal"], dtype=np.float64))[:2]
@@ -320,7 +332,7 @@ def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: floa
                      parked_at_start: bool = False, press_dwell: int = 0, press_lift: float = 0.0,
                      blocked_phases: tuple[str, ...] = (), feedforward: float = 0.0,
                      feedforward_source: str = "target", retry: bool = False,
-                     pusher_gap: float | None = None) -> Translator:
+                     pusher_gap: float | None = None, sync_object: bool = False) -> Translator:
     """A :class:`Translator` for two env ids and a trained paired autoencoder (teacher = robot a).
 
     ``gain`` overrides the tracking controller's default gain; ``anchor=True`` makes the translation
@@ -336,8 +348,9 @@ def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: floa
     many times the position target's last step to the tracker's command (velocity feed-forward, see
     :class:`~tbc.controllers.tracking.YumiConstrainedTracker`; 0: the thesis' P-controller), that step taken
     from ``feedforward_source`` (``"target"`` or ``"teacher"``, see :class:`Translator`); ``retry=True`` has the
-    teacher demonstrate a correction when it is done and the student is not, and ``pusher_gap`` has a
-    YuMi-constrained student push with one gripper (both: see :class:`Translator`).
+    teacher demonstrate a correction when it is done and the student is not, ``sync_object=True`` moves the
+    teacher's object to the student's before every teacher step, and ``pusher_gap`` has a YuMi-constrained student
+    push with one gripper (all three: see :class:`Translator`).
 
     Example:
         >>> import torch
@@ -387,4 +400,4 @@ def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: floa
     blocked_spec = (tuple(blocked_phases), object_anchor_parts(robot)[1]) if blocked_phases else None
     return Translator(teacher_env, teacher, student_env, decode, tracker, anchor=anchor_spec, hold=hold_spec,
                       parked_at_start=parked_at_start, blocked=blocked_spec, feedforward_source=feedforward_source,
-                      retry=retry, pusher_gap=pusher_gap)
+                      retry=retry, pusher_gap=pusher_gap, sync_object=sync_object)
