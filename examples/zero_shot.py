@@ -37,6 +37,9 @@ def main(argv: list[str] | None = None) -> dict:
                         help="what is fed forward: the target's change, or the teacher's grip displacement")
     parser.add_argument("--retry", action="store_true",
                         help="the teacher demonstrates a correction when it is done and the student is not")
+    parser.add_argument("--sync-object", action="store_true",
+                        help="before every teacher step the teacher's object is moved to the student's (with "
+                             "--pusher-gap 0.18 --retry the best measured Push setting)")
     parser.add_argument("--pusher-gap", type=float, default=None,
                         help="YuMi pushes with one gripper, the other this far along y (m; 0.18 is the best measured "
                              "Push setting with --retry and a model trained with offset_weight=5)")
@@ -68,7 +71,7 @@ def main(argv: list[str] | None = None) -> dict:
         tr = build_translator(teacher_id, student_id, model, gain=args.gain, anchor=args.anchor, hold=args.hold,
                               squeeze_below=args.squeeze_below, feedforward=args.feedforward,
                               feedforward_source=args.feedforward_source, retry=args.retry,
-                              pusher_gap=args.pusher_gap)
+                              pusher_gap=args.pusher_gap, sync_object=args.sync_object)
     except (FileNotFoundError, ValueError) as err:
         parser.error(f"--model: {err}")
     n_a = tr.teacher_env.unwrapped.robot.observation_dim + 3

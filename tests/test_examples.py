@@ -105,7 +105,7 @@ def test_shared_space_and_zero_shot_quick(tmp_path):
                                    "--feedforward-source", "teacher", "--gain", "0.3"])
     assert fed["episodes"] == 5 and 0.0 <= fed["success"] <= fed["success_any"] <= 1.0
     pushed = _load("zero_shot").main(["--quick", "--model", str(tmp_path / "ae.pt"), "--task", "Push", "--anchor",
-                                      "--hold", "--retry", "--pusher-gap", "0.18"])
+                                      "--hold", "--retry", "--pusher-gap", "0.18", "--sync-object"])
     assert pushed["task"] == "Push" and 0.0 <= pushed["success"] <= pushed["success_any"] <= 1.0
 
 
