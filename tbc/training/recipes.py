@@ -69,9 +69,10 @@ RECIPES: dict[str, Recipe] = {
         "'FetchPickAndPlace with each random action held for 5 steps'); the FetchPush recipe plus random "
         "actions held for 5 steps, which were slower on FetchPush"),
     "yumi_push": Recipe(
-        "tbc/YumiConstrainedPush-v0", {"polyak": 0.8, "fused_adam": True},
-        "YumiConstrainedPush median steps to 0.9 120 k, seeds 0-2 (BENCHMARKS.md, 'Faster target "
-        "networks'); goal-motion replay was slower there (150 k)"),
+        "tbc/YumiConstrainedPush-v0", {"polyak": 0.8, "fused_adam": True, "reward_threshold": 0.03},
+        "YumiConstrainedPush steps to 0.9 100 k / 90 k / 100 k on seeds 0-2 with the 3 cm training radius, "
+        "against 120 k / 130 k / 120 k without it (BENCHMARKS.md, 'A tighter success radius for the training "
+        "reward'); polyak 0.8 from 'Faster target networks'; goal-motion replay was slower there (150 k)"),
 }
 
 
