@@ -10,8 +10,8 @@ Example:
     >>> sorted(RECIPES)
     ['fetch_pick_and_place', 'fetch_push', 'her_baselines', 'yumi_push']
     >>> cfg = recipe("fetch_push", seed=3, total_frames=200_000)
-    >>> cfg.hidden, cfg.replay_priority, cfg.seed
-    ((256, 256), 'goal_motion', 3)
+    >>> cfg.hidden, cfg.replay_priority, cfg.reward_threshold, cfg.seed
+    ((256, 256), 'goal_motion', 0.03, 3)
 """
 
 from __future__ import annotations
@@ -56,10 +56,11 @@ RECIPES: dict[str, Recipe] = {
         "(BENCHMARKS.md, 'DDPG + HER from scratch')"),
     "fetch_push": Recipe(
         "tbc/FetchPush-v0",
-        {"replay_priority": "goal_motion", "hidden": (256, 256), "fused_adam": True},
-        "FetchPush median success at 200 k 0.96 (seeds 0-2) and 0.91 (seeds 3-5), 4 of 6 seeds at 0.9 "
-        "within 200 k (BENCHMARKS.md, "
-        "'FetchPush with goal-motion replay and smaller networks')"),
+        {"replay_priority": "goal_motion", "hidden": (256, 256), "fused_adam": True, "reward_threshold": 0.03},
+        "FetchPush steps to 0.9 120 k / 140 k / 120 k (seeds 0-2) and 140 k / - / 140 k (seeds 3-5) with the "
+        "3 cm training radius (BENCHMARKS.md, 'FetchPush with a 3 cm training radius'), against 160 k / 160 k / "
+        "not within 200 k and 200 k / not within 200 k / 180 k without it ('FetchPush with goal-motion replay "
+        "and smaller networks')"),
     "fetch_pick_and_place": Recipe(
         "tbc/FetchPickAndPlace-v0",
         {"replay_priority": "goal_motion", "hidden": (256, 256), "fused_adam": True,
