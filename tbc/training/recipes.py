@@ -57,7 +57,7 @@ RECIPES: dict[str, Recipe] = {
     "fetch_push": Recipe(
         "tbc/FetchPush-v0",
         {"replay_priority": "goal_motion", "hidden": (256, 256), "fused_adam": True, "reward_threshold": 0.03},
-        "FetchPush steps to 0.9 120 k / 140 k / 120 k (seeds 0-2) and 140 k / - / 140 k (seeds 3-5) with the "
+        "FetchPush steps to 0.9 120 k / 140 k / 120 k (seeds 0-2) and 140 k / 200 k / 140 k (seeds 3-5) with the "
         "3 cm training radius (BENCHMARKS.md, 'FetchPush with a 3 cm training radius'), against 160 k / 160 k / "
         "not within 200 k and 200 k / not within 200 k / 180 k without it ('FetchPush with goal-motion replay "
         "and smaller networks')"),
