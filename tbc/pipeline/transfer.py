@@ -90,9 +90,9 @@ class Translator:
             object is moved to the student's object's table-frame x and y (its height and orientation kept, its
             velocity zeroed), so that the scripted teacher always plans for the object the student has, and the
             object-anchored target (``anchor``) sits on the student's object. The teacher's arm keeps its own
-            simulation. Like ``retry`` (which it contains: a teacher that re-plans in its hold phase sees the
-            student's outcome anyway), the teacher acts on the student's state; off by default (the thesis runs
-            the two simulators independently).
+            simulation. Like ``retry``, the teacher acts on the student's state; with both on, ``retry`` hardly
+            ever fires (the teacher's object already is the student's when it holds). Off by default (the thesis
+            runs the two simulators independently).
         pusher_gap: ``None`` (the decoded grippers, the thesis) or a gap in metres, for a YuMi-constrained
             student on push tasks: one gripper goes on the decoded grasp point (where a one-fingered pusher
             such as Fetch's gripper is) and the other ``pusher_gap`` m away along y, on the side towards which
@@ -272,7 +272,10 @@ class Translator:
         return bool(gap > self.student_env.unwrapped.distance_threshold)
 
     def _move_teacher_object(self, s_obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        """``retry`` and ``sync_object``: the teacher's object to the student's object's table-frame x, y; the new teacher observation."""
+        """The teacher's object to the student's object's table-frame x, y (``retry``, ``sync_object``).
+
+        Returns the new teacher observation.
+        """
         tu, su = self.teacher_env.unwrapped, self.student_env.unwrapped
         pos = tu.robot.to_table(tu.task.object_state(tu.data).pos)
         pos[:2] = su.robot.to_table(np.asarray(s_obs["achieved_goal"], dtype=np.float64))[:2]
