@@ -453,3 +453,49 @@ def test_anchor_to_the_reference_policy():
         _loss(ac).set_reference()
     with pytest.raises(ValueError, match="anchor_coef"):
         _loss(ac, anchor_coef=-1.0)
+
+
+# -- clipped double Q (two critic heads) ---------------------------------------------------------
+
+
+def test_two_critic_heads_regress_to_the_smallest_heads_target():
+    torch.manual_seed(0)
+    ac = make_ddpg_actor_critic(OBS, GOAL, ACT, hidden=(16, 16), num_critics=2)
+    loss = _loss(ac, target_clip=None)
+    td = _batch()
+    with torch.no_grad():
+        for p in loss.parameters():  # online networks away from the (identical) targets
+            p.add_(torch.randn_like(p) * 0.3)
+    out = loss(td)
+    # the targets of `loss` are the networks before the perturbation: recompute them from its target params
+    with torch.no_grad(), loss.target_actor_network_params.to_module(loss.actor_network), \
+            loss.target_value_network_params.to_module(loss.value_network):
+        q_next = loss.value_network(loss.actor_network(td["next"].select("observation", "desired_goal").clone()))
+    heads = q_next["state_action_value"]
+    assert heads.shape == (32, 2) and not torch.allclose(heads[:, 0], heads[:, 1])
+    expected = (td["next", "reward"].squeeze(-1) + 0.98 * heads.min(-1).values)
+    torch.testing.assert_close(out["target_value"], expected.mean())
+    with torch.no_grad():
+        q = ac.critic(td.select("observation", "desired_goal", "action").clone())["state_action_value"]
+    torch.testing.assert_close(out["loss_value"].detach(), (q - expected.unsqueeze(-1)).pow(2).sum(-1).mean())
+    torch.testing.assert_close(out["pred_value"], q[:, 0].mean())
+
+
+def test_two_critic_heads_each_term_moves_only_its_network_and_both_heads_learn():
+    torch.manual_seed(0)
+    ac = make_ddpg_actor_critic(OBS, GOAL, ACT, hidden=(16, 16), num_critics=2)
+    loss = _loss(ac)
+    out = loss(_batch())
+    out["loss_value"].backward()
+    assert _is_zero(_grads(loss, "actor_network"))
+    value_grads = _grads(loss, "value_network")
+    assert any("extra_heads" in k and g is not None and bool((g != 0).any()) for k, g in value_grads.items())
+    assert any("extra_heads" not in k and g is not None and bool((g != 0).any()) for k, g in value_grads.items())
+    _zero(loss)
+    loss(_batch())["loss_actor"].backward()
+    assert _is_zero(_grads(loss, "value_network")) and _is_nonzero(_grads(loss, "actor_network"))
+
+
+def test_num_critics_is_validated():
+    with pytest.raises(ValueError, match="num_heads"):
+        make_ddpg_actor_critic(OBS, GOAL, ACT, hidden=(16,), num_critics=0)

@@ -73,6 +73,18 @@ def test_critic_layer_norm_trains_and_is_saved(tmp_path):
     assert json.loads((tmp_path / "config.json").read_text())["critic_layer_norm"] is True
 
 
+def test_two_critics_train_resume_and_are_saved(tmp_path):
+    cfg = {**TINY, "total_frames": 200, "num_critics": 2}
+    res = train_ddpg(cfg, tmp_path, progress=False)
+    assert res.frames == 200
+    state = torch.load(tmp_path / "checkpoint.pt", weights_only=False)
+    second = [k for k in state["loss"] if k.startswith("value_network_params") and "extra_heads" in k]
+    assert second  # the second Q network is in the checkpoint
+    assert json.loads((tmp_path / "config.json").read_text())["num_critics"] == 2
+    longer = train_ddpg({**cfg, "total_frames": 400}, tmp_path, progress=False, extend=True)  # from the checkpoint
+    assert longer.frames == 400 and longer.curve[: len(res.curve)] == res.curve
+
+
 def test_motion_axis_weights_run_and_round_trip(tmp_path):
     cfg = {**TINY, "total_frames": 100, "eval_every": 100, "checkpoint_every": 0,
            "replay_priority": "goal_motion", "motion_axis_weights": [1, 1, 3], "motion_floor": 0.01}

@@ -113,6 +113,8 @@ class GoalConditionedCriticNet(nn.Module):
         activation: Hidden activation class. Defaults to :class:`torch.nn.ReLU`.
         layer_norm: Put a :class:`torch.nn.LayerNorm` between each hidden layer and its activation
             (as the critics of RLPD and CrossQ do). Defaults to ``False`` (HER baselines).
+        num_heads: Independent Q networks on the same inputs, their values side by side in the output's
+            last dimension (2: TD3's twin critics, see :class:`~tbc.objectives.DDPGBCLoss`). Defaults to 1.
 
     Example:
         >>> import torch
@@ -124,6 +126,9 @@ class GoalConditionedCriticNet(nn.Module):
         >>> ln = GoalConditionedCriticNet(RunningNormalizer(5), RunningNormalizer(3), 4, hidden=(16,), layer_norm=True)
         >>> type(ln.mlp[1]).__name__
         'LayerNorm'
+        >>> twin = GoalConditionedCriticNet(RunningNormalizer(5), RunningNormalizer(3), 4, hidden=(16,), num_heads=2)
+        >>> twin(torch.randn(7, 5), torch.randn(7, 3), torch.rand(7, 4)).shape
+        torch.Size([7, 2])
     """
 
     def __init__(
@@ -134,13 +139,17 @@ class GoalConditionedCriticNet(nn.Module):
         hidden: Sequence[int] = (256, 256, 256),
         activation: type[nn.Module] = nn.ReLU,
         layer_norm: bool = False,
+        num_heads: int = 1,
     ) -> None:
         super().__init__()
         _check_dim("action_dim", action_dim)
+        _check_dim("num_heads", num_heads)
         self.obs_normalizer = obs_normalizer
         self.goal_normalizer = goal_normalizer
         in_dim = obs_normalizer.num_features + goal_normalizer.num_features + action_dim
         self.mlp = _mlp(in_dim, 1, hidden, activation, layer_norm)
+        # heads beyond the first (kept apart so that one-head checkpoints keep their parameter names)
+        self.extra_heads = nn.ModuleList(_mlp(in_dim, 1, hidden, activation, layer_norm) for _ in range(num_heads - 1))
 
     def forward(
         self, observation: torch.Tensor, desired_goal: torch.Tensor, action: torch.Tensor
@@ -148,7 +157,9 @@ class GoalConditionedCriticNet(nn.Module):
         x = torch.cat(
             [self.obs_normalizer(observation), self.goal_normalizer(desired_goal), action], dim=-1
         )
-        return self.mlp(x)
+        if not len(self.extra_heads):
+            return self.mlp(x)
+        return torch.cat([self.mlp(x), *(head(x) for head in self.extra_heads)], dim=-1)
 
 
 class GaussianEpsilonRandomModule(TensorDictModuleBase):
@@ -326,6 +337,7 @@ def make_ddpg_actor_critic(
     activation: type[nn.Module] = nn.ReLU,
     critic_hidden: Sequence[int] | None = None,
     critic_layer_norm: bool = False,
+    num_critics: int = 1,
     norm_clip: float | None = 5.0,
     norm_eps: float = 1e-2,
     noise_sigma: float = 0.2,
@@ -349,6 +361,8 @@ def make_ddpg_actor_critic(
         critic_hidden: Hidden widths of the critic; ``None`` uses ``hidden``.
         critic_layer_norm: LayerNorm after each hidden layer of the critic (before its activation).
             Defaults to ``False``.
+        num_critics: Q heads of the critic (2: TD3's clipped double Q in
+            :class:`~tbc.objectives.DDPGBCLoss`). Defaults to 1.
         norm_clip: Clip of the normalised inputs (``None``: no clip). Defaults to 5.
         norm_eps: Lower bound of the normalisers' std. Defaults to 0.01.
         noise_sigma: Gaussian exploration noise. Defaults to 0.2.
@@ -387,7 +401,7 @@ def make_ddpg_actor_critic(
     actor_net = GoalConditionedActorNet(obs_norm, goal_norm, action_dim, hidden, activation)
     critic_net = GoalConditionedCriticNet(
         obs_norm, goal_norm, action_dim, hidden if critic_hidden is None else critic_hidden, activation,
-        layer_norm=critic_layer_norm,
+        layer_norm=critic_layer_norm, num_heads=num_critics,
     )
     spec = Bounded(-torch.ones(action_dim), torch.ones(action_dim), (action_dim,))
     actor = Actor(actor_net, in_keys=[obs_key, goal_key], out_keys=[action_key], spec=spec)

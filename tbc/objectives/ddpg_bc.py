@@ -7,6 +7,10 @@
   updated by :class:`torchrl.objectives.SoftUpdate` (HER uses ``eps=0.95`` after every 40 updates);
 * TD(0) target ``y = r + gamma * (1 - terminated) * Q'(s', pi'(s'))`` with ``gamma = 0.98`` and ``y``
   clipped to ``[-1 / (1 - gamma), 0]`` (sparse ``{-1, 0}`` rewards; configurable or off);
+* a critic with several heads (``state_action_value`` of shape ``[*batch, k]``, e.g.
+  ``make_ddpg_actor_critic(num_critics=2)``) gets TD3's clipped double Q: every head regresses to the
+  smallest head's target, and the actor and the Q-filter use head 0 (Fujimoto et al. 2018; no target
+  policy smoothing);
 * actor loss ``actor_coef * mean(-Q(s, pi(s)) + action_l2_coef * mean_i pi(s)_i^2)``;
 * BC loss ``w_t * sum_demo ||pi(s) - a_demo||^2`` over demonstration rows (a boolean ``"is_demo"``
   entry), optionally Q-filtered (only rows with ``Q(s, a_demo) > Q(s, pi(s))`` are cloned), with a
@@ -64,7 +68,7 @@ class DDPGBCLoss(LossModule):
         actor_network: Deterministic policy, e.g. ``make_ddpg_actor_critic(...).actor``; writes the
             ``action`` key.
         value_network: Q network reading the actor's inputs and the action, writing
-            ``"state_action_value"``.
+            ``"state_action_value"`` (``[*batch, 1]``, or ``[*batch, k]`` for ``k`` heads: clipped double Q).
 
     Keyword Args:
         gamma: Discount of the TD(0) target. Defaults to 0.98. ``make_value_estimator(gamma=...)``
@@ -407,6 +411,11 @@ class DDPGBCLoss(LossModule):
 
     # -- losses --------------------------------------------------------------
 
+    @staticmethod
+    def _heads(value: torch.Tensor, batch_shape: torch.Size) -> torch.Tensor:
+        """The critic's output as ``[*batch, heads]`` (a critic may write ``[*batch]``)."""
+        return value.unsqueeze(-1) if value.ndim == len(batch_shape) else value
+
     def loss_value(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """Critic loss ``d(Q(s, a), clip(y))``; returns ``(loss, metadata)``.
 
@@ -415,15 +424,23 @@ class DDPGBCLoss(LossModule):
         td_copy = tensordict.select(*self.value_network.in_keys, strict=False).detach()
         with self.value_network_params.to_module(self.value_network, preserve_module_state=False):
             td_copy = self.value_network(td_copy)
-        pred_val = td_copy.get(self.tensor_keys.state_action_value).squeeze(-1)
+        pred_heads = self._heads(td_copy.get(self.tensor_keys.state_action_value), tensordict.shape)
+        pred_val = pred_heads[..., 0]
         with torch.no_grad():
-            target_value = self.value_estimator.value_estimate(
-                tensordict, target_params=self._cached_target_params
-            ).squeeze(-1)
+            est_td, heads = tensordict, pred_heads.shape[-1]
+            if heads > 1:  # TorchRL's TD(0) wants reward and done shaped like the value: one column per head
+                est_td = tensordict.select(*self.in_keys, strict=False)
+                for key in (self.tensor_keys.reward, self.tensor_keys.done, self.tensor_keys.terminated):
+                    value = est_td.get(("next", key))
+                    est_td.set(("next", key), self._heads(value, tensordict.shape).expand(*tensordict.shape, heads))
+            target_heads = self.value_estimator.value_estimate(est_td, target_params=self._cached_target_params)
+            # clipped double Q: the smallest head's target (one head: its own)
+            target_value = self._heads(target_heads, tensordict.shape).min(-1).values
             clip = self.target_clip
             if clip is not None:
                 target_value = target_value.clamp(min=clip[0], max=clip[1])
-        loss_value = distance_loss(pred_val, target_value, loss_function=self.loss_function)
+        loss_value = distance_loss(pred_heads, target_value.unsqueeze(-1).expand_as(pred_heads),
+                                   loss_function=self.loss_function).sum(-1)
         with torch.no_grad():
             td_error = (pred_val - target_value).pow(2)
             metadata = {
@@ -464,7 +481,7 @@ class DDPGBCLoss(LossModule):
         policy_action = td_copy.get(self.tensor_keys.action)
         with self._cached_detached_value_params.to_module(self.value_network, preserve_module_state=False):
             td_copy = self.value_network(td_copy)
-        q_pi = td_copy.get(self.tensor_keys.state_action_value).squeeze(-1)
+        q_pi = self._heads(td_copy.get(self.tensor_keys.state_action_value), batch_shape)[..., 0]
         actor_rows = -q_pi + self.action_l2_coef * policy_action.pow(2).mean(-1)
         loss_actor = self.actor_coef * self._reduce_loss(actor_rows, tensordict=tensordict)
 
@@ -482,7 +499,7 @@ class DDPGBCLoss(LossModule):
                     td_q = self.value_network(
                         tensordict.select(*self.value_network.in_keys, strict=False).detach()
                     )
-                pred_value = td_q.get(self.tensor_keys.state_action_value).squeeze(-1)
+                pred_value = self._heads(td_q.get(self.tensor_keys.state_action_value), batch_shape)[..., 0]
             mask = demo & (pred_value.detach() > q_pi.detach())
         demo_action = tensordict.get(self.tensor_keys.action).detach()
         bc_rows = torch.where(mask, (policy_action - demo_action).pow(2).sum(-1), torch.zeros_like(q_pi))

@@ -37,6 +37,9 @@ class DDPGConfig:
         hidden: Hidden widths of actor and critic.
         critic_layer_norm: A LayerNorm after each hidden layer of the critic, before its activation (as
             in RLPD and CrossQ); off by default (HER baselines), so saved configs keep their meaning.
+        num_critics: Q networks in the critic; 2 gives TD3's clipped double Q (every head regresses to the
+            smallest head's target, the actor follows head 0; see :class:`~tbc.objectives.DDPGBCLoss`).
+            Defaults to 1 (HER-DDPG).
         action_l2: Weight of the action penalty in the actor loss.
         noise_sigma: Gaussian exploration noise.
         random_eps: Probability of a uniform random action while collecting (at step 0 when
@@ -156,6 +159,7 @@ class DDPGConfig:
     polyak: float = 0.95
     hidden: tuple[int, ...] = (256, 256, 256)
     critic_layer_norm: bool = False
+    num_critics: int = 1
     action_l2: float = 1.0
     noise_sigma: float = 0.2
     random_eps: float = 0.3
@@ -244,7 +248,8 @@ class DDPGConfig:
             if getattr(self, name) < 0:
                 raise ValueError(f"DDPGConfig.{name} must be >= 0, got {getattr(self, name)!r}")
         positive = ("total_frames", "episodes_per_cycle", "updates_per_cycle", "batch_size", "buffer_size",
-                    "eval_every", "eval_episodes", "bc_steps", "n_steps", "policy_delay", "random_repeat")
+                    "eval_every", "eval_episodes", "bc_steps", "n_steps", "policy_delay", "random_repeat",
+                    "num_critics")
         for name in positive:
             if getattr(self, name) < 1:
                 raise ValueError(f"DDPGConfig.{name} must be >= 1, got {getattr(self, name)!r}")

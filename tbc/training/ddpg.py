@@ -106,7 +106,7 @@ def _build(cfg: DDPGConfig, env, device: torch.device | None = None):
         raise ValueError(f"DDPGConfig.motion_axis_weights has {len(cfg.motion_axis_weights)} entries, "
                          f"{cfg.env_id}'s goal {goal_dim} components")
     ac = make_ddpg_actor_critic(obs_dim, goal_dim, act_dim, hidden=cfg.hidden,
-                                critic_layer_norm=cfg.critic_layer_norm,
+                                critic_layer_norm=cfg.critic_layer_norm, num_critics=cfg.num_critics,
                                 noise_sigma=cfg.noise_sigma, random_eps=cfg.random_eps,
                                 random_repeat=cfg.random_repeat)
     device = torch.device("cpu") if device is None else device
