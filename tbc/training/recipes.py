@@ -8,7 +8,7 @@ they are, because the earlier results were measured with them.
 Example:
     >>> from tbc.training.recipes import RECIPES, recipe
     >>> sorted(RECIPES)
-    ['fetch_pick_and_place', 'fetch_push', 'her_baselines', 'yumi_push']
+    ['fetch_pick_and_place', 'fetch_push', 'fetch_push_fast', 'her_baselines', 'yumi_push']
     >>> cfg = recipe("fetch_push", seed=3, total_frames=200_000)
     >>> cfg.hidden, cfg.replay_priority, cfg.reward_threshold, cfg.seed
     ((256, 256), 'goal_motion', 0.03, 3)
@@ -61,6 +61,14 @@ RECIPES: dict[str, Recipe] = {
         "3 cm training radius (BENCHMARKS.md, 'FetchPush with a 3 cm training radius'), against 160 k / 160 k / "
         "not within 200 k and 200 k / not within 200 k / 180 k without it ('FetchPush with goal-motion replay "
         "and smaller networks')"),
+    "fetch_push_fast": Recipe(
+        "tbc/FetchPush-v0",
+        {"replay_priority": "goal_motion", "hidden": (256, 256), "fused_adam": True, "reward_threshold": 0.03,
+         "collector": "multiasync", "policy_delay": 2},
+        "the fetch_push recipe with collection overlapped in a second process and TD3's delayed actor: FetchPush "
+        "steps to 0.9 160 k / 120 k / 160 k (seeds 0-2) and 160 k / 160 k / 200 k (seeds 3-5), 6.29 min / 100 k (5.32-7.27) "
+        "against 10.86 for fetch_push, timed alone on a 2-vCPU AMD EPYC VM (BENCHMARKS.md, 'FetchPush with the 3 cm "
+        "radius, overlapped collection and the delayed actor'); faster per minute, slower per env step"),
     "fetch_pick_and_place": Recipe(
         "tbc/FetchPickAndPlace-v0",
         {"replay_priority": "goal_motion", "hidden": (256, 256), "fused_adam": True,
@@ -91,7 +99,7 @@ def recipe(name: str, **overrides: Any) -> DDPGConfig:
         >>> recipe("fetch_pull")
         Traceback (most recent call last):
         ...
-        ValueError: unknown recipe 'fetch_pull'; known: ['fetch_pick_and_place', 'fetch_push', 'her_baselines', 'yumi_push']
+        ValueError: unknown recipe 'fetch_pull'; known: ['fetch_pick_and_place', 'fetch_push', 'fetch_push_fast', 'her_baselines', 'yumi_push']
     """
     if name not in RECIPES:
         raise ValueError(f"unknown recipe {name!r}; known: {sorted(RECIPES)}")
