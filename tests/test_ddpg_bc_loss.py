@@ -479,6 +479,12 @@ def test_two_critic_heads_regress_to_the_smallest_heads_target():
         q = ac.critic(td.select("observation", "desired_goal", "action").clone())["state_action_value"]
     torch.testing.assert_close(out["loss_value"].detach(), (q - expected.unsqueeze(-1)).pow(2).sum(-1).mean())
     torch.testing.assert_close(out["pred_value"], q[:, 0].mean())
+    # n-step rows (the HER buffer's steps_to_next_obs) discount the smaller head by gamma ** m; the input is not changed
+    td["steps_to_next_obs"] = torch.full((32, 1), 3)
+    before = td.clone()
+    expected_n = td["next", "reward"].squeeze(-1) + 0.98 ** 3 * heads.min(-1).values
+    torch.testing.assert_close(loss(td)["target_value"], expected_n.mean())
+    assert (td == before).all()
 
 
 def test_two_critic_heads_each_term_moves_only_its_network_and_both_heads_learn():

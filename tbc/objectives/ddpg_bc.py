@@ -429,10 +429,12 @@ class DDPGBCLoss(LossModule):
         with torch.no_grad():
             est_td, heads = tensordict, pred_heads.shape[-1]
             if heads > 1:  # TorchRL's TD(0) wants reward and done shaped like the value: one column per head
-                est_td = tensordict.select(*self.in_keys, strict=False)
-                for key in (self.tensor_keys.reward, self.tensor_keys.done, self.tensor_keys.terminated):
-                    value = est_td.get(("next", key))
-                    est_td.set(("next", key), self._heads(value, tensordict.shape).expand(*tensordict.shape, heads))
+                est_td = tensordict.copy()  # a new structure on the same tensors (n-step keys kept)
+                keys = [("next", k) for k in (self.tensor_keys.reward, self.tensor_keys.done, self.tensor_keys.terminated)]
+                steps = getattr(self.value_estimator.tensor_keys, "steps_to_next_obs", None)  # n-step rows
+                keys += [steps] if steps is not None and steps in est_td.keys(True) else []
+                for key in keys:
+                    est_td.set(key, self._heads(est_td.get(key), tensordict.shape).expand(*tensordict.shape, heads))
             target_heads = self.value_estimator.value_estimate(est_td, target_params=self._cached_target_params)
             # clipped double Q: the smallest head's target (one head: its own)
             target_value = self._heads(target_heads, tensordict.shape).min(-1).values
