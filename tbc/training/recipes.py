@@ -49,6 +49,10 @@ class Recipe:
         return DDPGConfig.from_dict({"env_id": self.env_id, **self.settings, **overrides})
 
 
+# the fetch_push settings, which fetch_push_fast builds on
+_FETCH_PUSH: dict[str, Any] = {"replay_priority": "goal_motion", "hidden": (256, 256), "fused_adam": True,
+                               "reward_threshold": 0.03}
+
 RECIPES: dict[str, Recipe] = {
     "her_baselines": Recipe(
         "tbc/FetchPush-v0", {},
@@ -56,15 +60,14 @@ RECIPES: dict[str, Recipe] = {
         "(BENCHMARKS.md, 'DDPG + HER from scratch')"),
     "fetch_push": Recipe(
         "tbc/FetchPush-v0",
-        {"replay_priority": "goal_motion", "hidden": (256, 256), "fused_adam": True, "reward_threshold": 0.03},
+        _FETCH_PUSH,
         "FetchPush steps to 0.9 120 k / 140 k / 120 k (seeds 0-2) and 140 k / 200 k / 140 k (seeds 3-5) with the "
         "3 cm training radius (BENCHMARKS.md, 'FetchPush with a 3 cm training radius'), against 160 k / 160 k / "
         "not within 200 k and 200 k / not within 200 k / 180 k without it ('FetchPush with goal-motion replay "
         "and smaller networks')"),
     "fetch_push_fast": Recipe(
         "tbc/FetchPush-v0",
-        {"replay_priority": "goal_motion", "hidden": (256, 256), "fused_adam": True, "reward_threshold": 0.03,
-         "collector": "multiasync", "policy_delay": 2},
+        {**_FETCH_PUSH, "collector": "multiasync", "policy_delay": 2},
         "the fetch_push recipe with collection overlapped in a second process and TD3's delayed actor: FetchPush "
         "steps to 0.9 160 k / 120 k / 160 k (seeds 0-2) and 160 k / 160 k / 200 k (seeds 3-5), 6.29 min / 100 k (5.32-7.27) "
         "against 10.86 for fetch_push, timed alone on a 2-vCPU AMD EPYC VM (BENCHMARKS.md, 'FetchPush with the 3 cm "
