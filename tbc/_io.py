@@ -7,7 +7,9 @@ where a good one was.
 
 from __future__ import annotations
 
+import errno
 import os
+import shutil
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -32,6 +34,11 @@ def atomic_write(path: str | os.PathLike, write: Callable[[IO[Any]], None], *, b
     Returns:
         The destination path.
 
+    Raises:
+        OSError: ``errno.ENOSPC`` when ``write`` fails while less than 256 MiB are free on the destination's
+            disk (a full disk shows up as unrelated errors, such as ``torch.save``'s "unexpected pos"); any
+            other error of ``write`` is raised as it is.
+
     Example:
         >>> import os, tempfile
         >>> from tbc._io import atomic_write
@@ -50,10 +57,26 @@ def atomic_write(path: str | os.PathLike, write: Callable[[IO[Any]], None], *, b
                 f.flush()
                 os.fsync(f.fileno())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as err:
         Path(tmp).unlink(missing_ok=True)
+        free = _free_bytes(path.parent)
+        if isinstance(err, Exception) and free is not None and free < _LOW_DISK_BYTES:
+            # a full disk surfaces as odd errors (torch.save: "unexpected pos ..."); name the cause
+            raise OSError(errno.ENOSPC, f"writing {path} failed with {free / 2**20:.0f} MiB free on its disk "
+                                        f"({type(err).__name__}: {err})") from err
         raise
     return path
+
+
+# below this much free space, a failed write is reported as a full disk
+_LOW_DISK_BYTES = 256 * 2**20
+
+
+def _free_bytes(folder: Path) -> int | None:
+    try:
+        return shutil.disk_usage(folder).free
+    except OSError:
+        return None
 
 
 def atomic_write_text(text: str, path: str | os.PathLike) -> Path:

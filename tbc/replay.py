@@ -27,6 +27,8 @@ What this module settles (each measured on torchrl 0.15, see ``tests/test_replay
 
 from __future__ import annotations
 
+import copy
+from collections import OrderedDict
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Literal
@@ -53,6 +55,9 @@ __all__ = [
 ]
 
 GoalRewardCallable = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
+
+# the key of EpisodeHERReplayBuffer.state_dict that marks a storage cut to its written rows
+_COMPACT_CAPACITY = "tbc_compact_capacity"
 
 
 def sparse_goal_reward(
@@ -151,6 +156,27 @@ class GoalRewardFn:
     def __call__(self, tensordict: TensorDictBase) -> torch.Tensor:
         reward = self.reward_fn(tensordict.get(self.achieved_goal_key), tensordict.get(self.goal_key), **self.kwargs)
         return torch.as_tensor(reward).reshape(*tensordict.batch_size, 1)
+
+
+def _resize_rows(rows: dict[str, torch.Tensor], n: int) -> OrderedDict:
+    """A TensorDict state dict (flat keys, batch sizes in ``_metadata``) with ``n`` rows: cut or zero-padded.
+
+    The tensors are new ones (saving a view would write the whole tensor it views).
+    """
+    out: OrderedDict = OrderedDict()
+    for key, value in rows.items():
+        new = value.new_zeros((n, *value.shape[1:]))
+        k = min(n, len(value))
+        new[:k] = value[:k]
+        out[key] = new
+    metadata = copy.deepcopy(getattr(rows, "_metadata", None))
+    if metadata is not None:
+        for entry in metadata.values():
+            size = entry.get("batch_size") if isinstance(entry, dict) else None
+            if size is not None and len(size) > 0:
+                entry["batch_size"] = torch.Size([n, *size[1:]])
+        out._metadata = metadata  # type: ignore[attr-defined]
+    return out
 
 
 class EpisodeHERReplayBuffer(HERReplayBuffer):
@@ -258,6 +284,40 @@ class EpisodeHERReplayBuffer(HERReplayBuffer):
                     data.set(full, nxt.get(key))
             data.set(self.steps_key, m.unsqueeze(-1))
         return data, info
+
+    def state_dict(self) -> dict[str, Any]:
+        """The parent's state, with a storage that is not full cut to its written rows.
+
+        TorchRL's tensor storages save their whole capacity: a run that has written 300 of a million rows
+        would write 280 MB per checkpoint. Rows ``[0, len)`` are the written ones until the storage is
+        full (the writer fills it from index 0), so only those are kept, with the capacity beside them;
+        :meth:`load_state_dict` pads them back. A full storage is saved as the parent saves it.
+        """
+        state = super().state_dict()
+        saved = state.get("_storage")
+        rows = saved.get("_storage") if isinstance(saved, dict) else None
+        capacity, n = getattr(self._storage, "max_size", None), len(self._storage)
+        if (isinstance(rows, dict) and rows and isinstance(capacity, int) and n < capacity
+                and all(isinstance(v, torch.Tensor) and v.shape[:1] == (capacity,) for v in rows.values())):
+            state["_storage"] = {**saved, "_storage": _resize_rows(rows, n), _COMPACT_CAPACITY: capacity}
+        return state
+
+    def load_state_dict(self, state_dict: dict[str, Any]) -> None:
+        """Load a state of :meth:`state_dict` (a cut storage is padded back to its capacity) or the parent's.
+
+        Raises:
+            ValueError: The saved storage was cut from a storage of another capacity than this one.
+        """
+        saved = state_dict.get("_storage")
+        if isinstance(saved, dict) and _COMPACT_CAPACITY in saved:
+            capacity = saved[_COMPACT_CAPACITY]
+            if capacity != getattr(self._storage, "max_size", None):
+                raise ValueError(f"the saved replay storage has capacity {capacity}, this buffer's "
+                                 f"{getattr(self._storage, 'max_size', None)}")
+            rows = _resize_rows(saved["_storage"], capacity)
+            saved = {k: v for k, v in saved.items() if k != _COMPACT_CAPACITY}
+            state_dict = {**state_dict, "_storage": {**saved, "_storage": rows}}
+        super().load_state_dict(state_dict)
 
     def _storage_cache_key(self, storage: Any) -> tuple:
         # torchrl 0.15 keys its episode-end cache on the storage's raw ``_last_cursor``, a tensor after

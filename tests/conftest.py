@@ -1,8 +1,10 @@
-"""Shared pytest configuration: one thread per process, offscreen GL."""
+"""Shared pytest configuration: one thread per process, offscreen GL, the free disk space in the header."""
 
 from __future__ import annotations
 
 import os
+import shutil
+import tempfile
 
 os.environ.setdefault("MUJOCO_GL", "osmesa")
 os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
@@ -10,6 +12,12 @@ os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
 import torch  # noqa: E402
 
 torch.set_num_threads(1)
+
+
+def pytest_report_header(config) -> str:
+    """Free space where the tests write: a full disk makes checkpoint writes fail in odd ways."""
+    free = shutil.disk_usage(tempfile.gettempdir()).free
+    return f"tbc: {free / 2**30:.1f} GiB free in {tempfile.gettempdir()}"
 
 
 def teacher_success(env_id: str, seeds: range, **make_kwargs) -> float:

@@ -365,3 +365,27 @@ def test_twins_failed_metadata_write_keeps_previous_file(tmp_path, monkeypatch):
     monkeypatch.undo()
     assert json.loads(path.read_text()) == {"good": True}
     assert sorted(p.name for p in tmp_path.iterdir()) == ["meta.json"]  # the temporary file is removed
+
+
+def test_a_failed_write_on_a_nearly_full_disk_is_reported_as_one(tmp_path, monkeypatch):
+    """torch.save on a full disk raises "unexpected pos ..." (seen in CI); the message names the full disk."""
+    import errno
+    from collections import namedtuple
+
+    import tbc._io as io_mod
+
+    def odd_failure(obj, f, *args, **kwargs):
+        f.write(b"PK\x03\x04")
+        raise RuntimeError("[enforce fail at inline_container.cc:672] . unexpected pos 100672 vs 100564")
+
+    path = tmp_path / "checkpoint.pt"
+    monkeypatch.setattr(torch, "save", odd_failure)
+    with pytest.raises(RuntimeError, match="unexpected pos"):  # plenty of space: the error as it is
+        _ddpg_atomic_save({"x": 1}, path)
+    usage = namedtuple("usage", "total used free")
+    monkeypatch.setattr(io_mod.shutil, "disk_usage", lambda folder: usage(10 * 2**30, 10 * 2**30 - 2**20, 2**20))
+    with pytest.raises(OSError, match=r"checkpoint.pt failed with 1 MiB free on its disk \(RuntimeError: "
+                                      r"\[enforce fail.*unexpected pos") as info:
+        _ddpg_atomic_save({"x": 1}, path)
+    assert info.value.errno == errno.ENOSPC and isinstance(info.value.__cause__, RuntimeError)
+    assert not path.exists() and list(tmp_path.iterdir()) == []

@@ -241,6 +241,50 @@ def test_memmap_storage(tmp_path):
     assert any(tmp_path.rglob("*.memmap"))
 
 
+@pytest.mark.parametrize("storage", ["lazy", "memmap"])
+def test_state_dict_keeps_only_the_written_rows_until_full(tmp_path, storage):
+    import io
+
+    def fill(rb, n_batches):
+        writer = EpisodeWriter(rb)
+        for batch in _collector_batches(n_envs=2, frames=8, n_batches=n_batches):
+            writer.extend(batch)
+
+    kw = {"storage": storage, "scratch_dir": tmp_path / "a"} if storage == "memmap" else {}
+    rb = make_her_buffer(sparse_goal_reward, 100_000, 64, **kw)
+    fill(rb, 4)
+    n = len(rb)
+    state = rb.state_dict()
+    assert {v.shape[0] for v in state["_storage"]["_storage"].values()} == {n}
+    size = io.BytesIO()
+    torch.save(state, size)
+    assert size.tell() < 100 * n * 40 * 4  # about n rows of ~30 floats, not 100 000 rows
+
+    kw = {"storage": storage, "scratch_dir": tmp_path / "b"} if storage == "memmap" else {}
+    back = make_her_buffer(sparse_goal_reward, 100_000, 64, **kw)
+    back.load_state_dict(torch.load(io.BytesIO(size.getvalue()), weights_only=False))
+    assert len(back) == n and back._storage.max_size == 100_000
+    assert (back[:] == rb[:]).all()
+    torch.manual_seed(3)
+    a = rb.sample()
+    torch.manual_seed(3)
+    b = back.sample()
+    assert (a == b).all()
+    fill(back, 2)  # writing goes on after the loaded rows, into the padded capacity
+    assert len(back) > n and (back[:n] == rb[:]).all()
+
+    with pytest.raises(ValueError, match="capacity 100000, this buffer's 500"):
+        make_her_buffer(sparse_goal_reward, 500, 64).load_state_dict(state)
+
+    full = make_her_buffer(sparse_goal_reward, 53, 64)  # a full storage is saved whole, as torchrl saves it
+    fill(full, 10)
+    full_state = full.state_dict()
+    assert len(full) == 53 and {v.shape[0] for v in full_state["_storage"]["_storage"].values()} == {53}
+    again = make_her_buffer(sparse_goal_reward, 53, 64)
+    again.load_state_dict(full_state)
+    assert (again[:] == full[:]).all()
+
+
 def test_sparse_reward_matches_numpy_compute_reward():
     def compute_reward(achieved_goal, desired_goal, info):
         d = np.linalg.norm(achieved_goal - desired_goal, axis=-1)
