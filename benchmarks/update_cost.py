@@ -204,7 +204,8 @@ def _floor_part(rounds: int, updates: int) -> dict[str, float]:
 
 
 def _train_config(frames: int, collector: str, delay: int, hidden: tuple[int, ...] | None, fused_adam: bool,
-                  recipe_name: str | None, batch_size: int | None = None, num_envs: int = 1) -> DDPGConfig:
+                  recipe_name: str | None, batch_size: int | None = None, num_envs: int = 1,
+                  updates_per_cycle: int | None = None) -> DDPGConfig:
     """The timed run's config: FetchPush with the defaults, or a named recipe (its env, networks and Adam)."""
     common = dict(seed=0, total_frames=frames, eval_every=frames, eval_episodes=10, collector=collector,
                   policy_delay=delay, num_envs=num_envs)
@@ -212,6 +213,8 @@ def _train_config(frames: int, collector: str, delay: int, hidden: tuple[int, ..
         common["num_workers"] = 2
     if batch_size is not None:
         common["batch_size"] = batch_size
+    if updates_per_cycle is not None:
+        common["updates_per_cycle"] = updates_per_cycle
     if recipe_name is not None:
         return recipe(recipe_name, **common)
     return DDPGConfig("tbc/FetchPush-v0", fused_adam=fused_adam, hidden=hidden, **common)
@@ -221,27 +224,29 @@ def _train_part(frames: int, fused_adam: bool = False, collectors: tuple[str, ..
                 policy_delays: tuple[int, ...] = (1,), rounds: int = 1,
                 hiddens: tuple[tuple[int, ...], ...] = (_DEFAULT_HIDDEN,),
                 recipes: tuple[str, ...] = (), batch_sizes: tuple[int | None, ...] = (None,),
-                num_envs: tuple[int, ...] = (1,)) -> dict[str, float]:
-    """Each (hidden or recipe, delay, batch size, envs per collector, collector) run ``rounds`` times, rounds
-    alternating over the settings; a batch size of ``None`` is the config's own (no metric suffix), others
-    add ``/batch<b>``; ``num_envs`` other than 1 add ``/envs<n>``."""
+                num_envs: tuple[int, ...] = (1,),
+                updates: tuple[int | None, ...] = (None,)) -> dict[str, float]:
+    """Each (hidden or recipe, delay, batch size, envs per collector, updates per cycle, collector) run
+    ``rounds`` times, rounds alternating over the settings; a batch size or updates per cycle of ``None`` is
+    the config's own (no metric suffix), others add ``/batch<b>`` / ``/updates<u>``; ``num_envs`` other than
+    1 add ``/envs<n>``."""
     from tbc.training import train_ddpg
 
     samples: dict[str, list[float]] = {}
     bases: list[tuple[tuple[int, ...] | None, str | None]] = (
         [(hidden, None) for hidden in hiddens] + [(None, name) for name in recipes])
-    settings = [(base, delay, b, n) for base in bases for delay in policy_delays for b in batch_sizes
-                for n in num_envs]
+    settings = [(base, delay, b, n, u) for base in bases for delay in policy_delays for b in batch_sizes
+                for n in num_envs for u in updates]
 
-    def suffix_of(hidden, recipe_name, delay, b, n) -> str:
+    def suffix_of(hidden, recipe_name, delay, b, n, u) -> str:
         return (_setting_suffix(hidden, recipe_name, delay) + ("" if b is None else f"/batch{b}")
-                + ("" if n == 1 else f"/envs{n}"))
+                + ("" if n == 1 else f"/envs{n}") + ("" if u is None else f"/updates{u}"))
 
     for _ in range(rounds):
-        for (hidden, recipe_name), delay, b, n in settings:
-            suffix = suffix_of(hidden, recipe_name, delay, b, n)
+        for (hidden, recipe_name), delay, b, n, u in settings:
+            suffix = suffix_of(hidden, recipe_name, delay, b, n, u)
             for collector in collectors:
-                cfg = _train_config(frames, collector, delay, hidden, fused_adam, recipe_name, b, n)
+                cfg = _train_config(frames, collector, delay, hidden, fused_adam, recipe_name, b, n, u)
                 with tempfile.TemporaryDirectory() as tmp:
                     t0 = time.perf_counter()
                     res = train_ddpg(cfg, tmp, progress=False)
@@ -256,8 +261,8 @@ def _train_part(frames: int, fused_adam: bool = False, collectors: tuple[str, ..
         for k, v in samples.items():
             if k.startswith("minutes_per_100k/"):
                 out[f"min_{k}"], out[f"max_{k}"] = round(min(v), 2), round(max(v), 2)
-    for (hidden, recipe_name), delay, b, n in settings:
-        suffix = suffix_of(hidden, recipe_name, delay, b, n)
+    for (hidden, recipe_name), delay, b, n, u in settings:
+        suffix = suffix_of(hidden, recipe_name, delay, b, n, u)
         if {"single", "multiasync"} <= set(collectors):
             out[f"speedup_multiasync{suffix}"] = round(out[f"minutes_per_100k/single{suffix}"]
                                                        / out[f"minutes_per_100k/multiasync{suffix}"], 3)
@@ -291,7 +296,11 @@ def main() -> None:
                         help="part train: DDPGConfig.batch_size values to time (default: each config's own)")
     parser.add_argument("--num-envs", nargs="+", type=int, default=[1],
                         help="part train: DDPGConfig.num_envs values (envs stepped side by side per collector process)")
+    parser.add_argument("--updates-per-cycle", nargs="+", type=int, default=None,
+                        help="part train: DDPGConfig.updates_per_cycle values to time (default: each config's own)")
     args = parser.parse_args()
+    if args.updates_per_cycle is not None and any(u < 1 for u in args.updates_per_cycle):
+        parser.error(f"--updates-per-cycle must be >= 1, got {args.updates_per_cycle}")
     if any(n < 1 for n in args.num_envs):
         parser.error(f"--num-envs must be >= 1, got {args.num_envs}")
     if args.batch_sizes is not None and any(b < 1 for b in args.batch_sizes):
@@ -310,7 +319,8 @@ def main() -> None:
         metrics.update(_train_part(args.frames, args.fused_adam, tuple(args.collectors), tuple(args.policy_delays),
                                    args.train_rounds, tuple(args.hiddens), tuple(args.recipes),
                                    tuple(args.batch_sizes) if args.batch_sizes else (None,),
-                                   tuple(args.num_envs)))
+                                   tuple(args.num_envs),
+                                   tuple(args.updates_per_cycle) if args.updates_per_cycle else (None,)))
     path = write_result(args.name, seeds=[0], metrics=metrics)
     for k, v in metrics.items():
         print(f"{k}: {v}")
