@@ -69,9 +69,10 @@ RECIPES: dict[str, Recipe] = {
         "tbc/FetchPush-v0",
         {**_FETCH_PUSH, "collector": "multiasync", "policy_delay": 2},
         "the fetch_push recipe with collection overlapped in a second process and TD3's delayed actor: FetchPush "
-        "steps to 0.9 160 k / 120 k / 160 k (seeds 0-2) and 160 k / 160 k / 200 k (seeds 3-5), 6.29 min / 100 k (5.32-7.27) "
-        "against 10.86 for fetch_push, timed alone on a 2-vCPU AMD EPYC VM (BENCHMARKS.md, 'FetchPush with the 3 cm "
-        "radius, overlapped collection and the delayed actor'); faster per minute, slower per env step"),
+        "steps to 0.9 160 k / 120 k / 160 k (seeds 0-2) and 160 k / 160 k / 200 k (seeds 3-5); 4.01 min / 100 k (3.72-4.31) "
+        "against 6.06 for fetch_push, timed alone on a 2-vCPU Zen 5 VM, and 6.29 against 10.86 on a Zen 4 VM "
+        "(BENCHMARKS.md, 'FetchPush with the 3 cm radius, overlapped collection and the delayed actor' and 'The fast "
+        "setting with 32 updates per cycle'); faster per minute, slower per env step"),
     "fetch_pick_and_place": Recipe(
         "tbc/FetchPickAndPlace-v0",
         {"replay_priority": "goal_motion", "hidden": (256, 256), "fused_adam": True,
