@@ -91,14 +91,23 @@ class ProportionalSampler(Sampler):
         return index, {}
 
     def state_dict(self) -> dict[str, Any]:
-        return {"priority": self._priority.clone()}
+        """The priorities up to the last non-zero one (the rest are 0: unwritten rows) and the capacity."""
+        nonzero = torch.nonzero(self._priority).reshape(-1)
+        n = int(nonzero[-1]) + 1 if nonzero.numel() else 0
+        return {"priority": self._priority[:n].clone(), "capacity": self.capacity}
 
     def load_state_dict(self, state_dict: dict[str, Any]) -> None:
-        priority = torch.as_tensor(state_dict["priority"], dtype=torch.float64)
-        if priority.shape != self._priority.shape:
-            raise ValueError(f"saved priorities have shape {tuple(priority.shape)}, this sampler "
-                             f"{tuple(self._priority.shape)}")
-        self._priority = priority.clone()
+        """Load a :meth:`state_dict` (or one holding all ``capacity`` priorities, without ``"capacity"``).
+
+        Raises:
+            ValueError: The state is of a sampler with another capacity.
+        """
+        priority = torch.as_tensor(state_dict["priority"], dtype=torch.float64).reshape(-1)
+        capacity = int(state_dict.get("capacity", priority.numel()))
+        if capacity != self.capacity or priority.numel() > capacity:
+            raise ValueError(f"saved priorities have shape ({capacity},), this sampler ({self.capacity},)")
+        self._priority = torch.zeros(self.capacity, dtype=torch.float64)
+        self._priority[: priority.numel()] = priority
         self._cdf = None
 
     def _empty(self) -> None:

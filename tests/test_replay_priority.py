@@ -128,6 +128,16 @@ def test_sampler_validation_and_state():
     assert torch.equal(other.state_dict()["priority"], sampler.state_dict()["priority"])
     with pytest.raises(ValueError, match="shape"):
         ProportionalSampler(5).load_state_dict(sampler.state_dict())
+    # only the written rows' priorities are saved; the older full-length state loads too
+    big = ProportionalSampler(1_000_000)
+    big.update_priority(torch.tensor([0, 2]), torch.tensor([1.0, 3.0]))
+    state = big.state_dict()
+    assert state["priority"].tolist() == [1.0, 0.0, 3.0] and state["capacity"] == 1_000_000
+    for saved in (state, {"priority": big._priority.clone()}):
+        back = ProportionalSampler(1_000_000)
+        back.load_state_dict(saved)
+        assert torch.equal(back._priority, big._priority)
+    assert ProportionalSampler(3).state_dict()["priority"].numel() == 0
 
 
 def test_goal_motion_buffer_favours_moving_episodes_and_relabels_within_episode():
