@@ -380,9 +380,10 @@ def test_a_failed_write_on_a_nearly_full_disk_is_reported_as_one(tmp_path, monke
 
     path = tmp_path / "checkpoint.pt"
     monkeypatch.setattr(torch, "save", odd_failure)
+    usage = namedtuple("usage", "total used free")
+    monkeypatch.setattr(io_mod.shutil, "disk_usage", lambda folder: usage(10 * 2**30, 2**30, 9 * 2**30))
     with pytest.raises(RuntimeError, match="unexpected pos"):  # plenty of space: the error as it is
         _ddpg_atomic_save({"x": 1}, path)
-    usage = namedtuple("usage", "total used free")
     monkeypatch.setattr(io_mod.shutil, "disk_usage", lambda folder: usage(10 * 2**30, 10 * 2**30 - 2**20, 2**20))
     with pytest.raises(OSError, match=r"checkpoint.pt failed with 1 MiB free on its disk \(RuntimeError: "
                                       r"\[enforce fail.*unexpected pos") as info:
