@@ -17,6 +17,9 @@ from typing import IO, Any
 
 __all__ = ["atomic_write", "atomic_write_text"]
 
+# below this much free space, a failed write is reported as a full disk
+_LOW_DISK_BYTES = 256 * 2**20
+
 
 def atomic_write(path: str | os.PathLike, write: Callable[[IO[Any]], None], *, binary: bool = False,
                  fsync: bool = False) -> Path:
@@ -66,10 +69,6 @@ def atomic_write(path: str | os.PathLike, write: Callable[[IO[Any]], None], *, b
                                         f"({type(err).__name__}: {err})") from err
         raise
     return path
-
-
-# below this much free space, a failed write is reported as a full disk
-_LOW_DISK_BYTES = 256 * 2**20
 
 
 def _free_bytes(folder: Path) -> int | None:
