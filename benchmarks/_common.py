@@ -170,9 +170,6 @@ def add_tracker_arguments(parser: Any) -> None:
     parser.add_argument("--sync-object", action="store_true",
                         help="before every teacher step the teacher's object is moved to the student's "
                              "(tbc.pipeline.Translator's sync_object; off: the thesis)")
-    parser.add_argument("--sync-grip", action="store_true",
-                        help="before every teacher step the teacher's grasp point is driven to the student's "
-                             "pushing point (tbc.pipeline.Translator's sync_grip; off: the thesis)")
     parser.add_argument("--pusher-gap", type=float, default=None,
                         help="YuMi-constrained students push with one gripper, the other this far (m) along y "
                              "(tbc.pipeline.Translator's pusher_gap; off: the decoded grippers)")

@@ -86,8 +86,7 @@ def main() -> None:
                                 anchor=args.anchor, hold=args.hold, squeeze_below=args.squeeze_below,
                                 gain=args.gain, feedforward=args.feedforward,
                                 feedforward_source=args.feedforward_source,
-                                blocked_phases=tuple(args.blocked_phases), retry=args.retry, pusher_gap=args.pusher_gap, sync_object=args.sync_object,
-                          sync_grip=args.sync_grip)
+                                blocked_phases=tuple(args.blocked_phases), retry=args.retry, pusher_gap=args.pusher_gap, sync_object=args.sync_object)
 
     def score(model) -> float:
         res = {task: translator(task, model).zero_shot(range(args.val_seed, args.val_seed + args.val_episodes))
@@ -134,7 +133,7 @@ def main() -> None:
                         "val_episodes": args.val_episodes, "val_seed": args.val_seed, "anchor": args.anchor,
                         "hold": args.hold, "squeeze_below": args.squeeze_below, "realign": not args.no_realign,
                         "gain": args.gain, "feedforward": args.feedforward, "feedforward_source": args.feedforward_source,
-                        "blocked_phases": list(args.blocked_phases), "retry": args.retry, "sync_object": args.sync_object, "sync_grip": args.sync_grip, "pusher_gap": args.pusher_gap,
+                        "blocked_phases": list(args.blocked_phases), "retry": args.retry, "sync_object": args.sync_object, "pusher_gap": args.pusher_gap,
                         "teacher_kwargs": ds.meta["config"].get("teacher_kwargs", {}),
                         "shared_space": json.loads(json.dumps(cfg.__dict__, default=str))})
     _plot(cycles, per_cycle, ds, best, torch, RESULTS / f"{args.name}.png", [int(i) for i in res.val_episodes[:3]],

@@ -48,7 +48,7 @@ def _task_root(teacher: str, student: str, task: str) -> Path:
 def _translator(teacher: str, student: str, task: str, model_path, translation: dict):
     """The translator of the demos and the guided episodes: ``translation`` holds ``anchor``, ``hold``,
     ``squeeze_below``, ``teacher_task`` (the teacher's own task, default ``task``) and, where set, the press
-    options, ``feedforward``, ``gain``, ``retry``, ``sync_object``, ``sync_grip`` and ``pusher_gap``."""
+    options, ``feedforward``, ``gain``, ``retry``, ``sync_object`` and ``pusher_gap``."""
     from tbc.models import PairedAutoencoder
     from tbc.pipeline import build_translator
 
@@ -369,8 +369,6 @@ def main() -> None:
             translation["retry"] = True
         if args.sync_object:
             translation["sync_object"] = True
-        if args.sync_grip:
-            translation["sync_grip"] = True
         if args.pusher_gap is not None:
             translation["pusher_gap"] = args.pusher_gap
         for task in args.tasks if "tbc" in args.kinds else []:

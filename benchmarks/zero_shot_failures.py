@@ -73,8 +73,7 @@ def main() -> None:
     tr = build_translator(f"tbc/{args.teacher}{args.task}-v0", f"tbc/{args.student}{args.task}-v0", model,
                           anchor=args.anchor, hold=args.hold, squeeze_below=args.squeeze_below, gain=args.gain,
                           feedforward=args.feedforward, feedforward_source=args.feedforward_source,
-                          blocked_phases=tuple(args.blocked_phases), retry=args.retry, pusher_gap=args.pusher_gap, sync_object=args.sync_object,
-                          sync_grip=args.sync_grip)
+                          blocked_phases=tuple(args.blocked_phases), retry=args.retry, pusher_gap=args.pusher_gap, sync_object=args.sync_object)
     threshold = float(tr.student_env.unwrapped.distance_threshold)
     seeds = range(args.eval_seed, args.eval_seed + args.episodes)
     episodes = [tr.run(s) for s in seeds]
@@ -96,7 +95,7 @@ def main() -> None:
     write_result(args.name, seeds=[args.eval_seed], metrics=metrics,
                  extra={"model": str(args.model), "anchor": args.anchor, "hold": args.hold, "squeeze_below": args.squeeze_below,
                         "gain": args.gain, "feedforward": args.feedforward, "feedforward_source": args.feedforward_source,
-                        "blocked_phases": list(args.blocked_phases), "retry": args.retry, "sync_object": args.sync_object, "sync_grip": args.sync_grip, "pusher_gap": args.pusher_gap, "episodes": args.episodes, "threshold": threshold})
+                        "blocked_phases": list(args.blocked_phases), "retry": args.retry, "sync_object": args.sync_object, "pusher_gap": args.pusher_gap, "episodes": args.episodes, "threshold": threshold})
 
 
 if __name__ == "__main__":

@@ -411,66 +411,6 @@ def test_sync_object_puts_the_teachers_object_on_the_students_before_every_teach
         build_translator("tbc/FetchPush-v0", "tbc/YumiConstrainedPush-v0", ae, sync_object=1)
 
 
-def test_sync_grip_puts_the_teachers_grasp_point_on_the_students_pushing_point():
-    """sync_grip=True: from its second step on, the teacher acts with its grasp point on the student's pushing
-    gripper (table frame), its object where it was; without pusher_gap, on the student's grasp centre."""
-    torch.manual_seed(0)
-    ae = PairedAutoencoder(28, 36)
-    ae.fit_scalers(torch.randn(64, 28), torch.randn(64, 36))
-    for gap in (0.18, None):
-        tr = build_translator("tbc/FetchPush-v0", "tbc/YumiConstrainedPush-v0", ae, anchor=True, sync_object=True,
-                              sync_grip=True, pusher_gap=gap)
-        tu, su = tr.teacher_env.unwrapped, tr.student_env.unwrapped
-        seen, student = [], []
-        act, step = tr.teacher.act, tr.student_env.step
-
-        def recording_act(t_obs, first=False, act=act, tu=tu, seen=seen):
-            seen.append(tu.robot.to_table(np.asarray(t_obs["observation"][:3], dtype=np.float64)))
-            return act(t_obs, first=first)
-
-        def recording_step(action, step=step, su=su, student=student, gap=gap):
-            out = step(action)
-            side = 1.0 if su.task.spec.goal[1] >= su.task.spec.object_pos[1] else -1.0  # the Translator's pusher side
-            points = su.robot.gripper_centres(su.data)
-            student.append(su.robot.to_table(su.robot.grip_pos(su.data) if gap is None else points[1 if side > 0 else 0]))
-            return out
-
-        tr.teacher.act, tr.student_env.step = recording_act, recording_step
-        ep = tr.run(seed=4)
-        assert ep.steps == len(student) and len(seen) >= 10
-        # in x, y within move_grip's tolerance; in height as far as the table lets Fetch's fingers go
-        err = np.abs(np.array(seen[1:]) - np.array(student[:len(seen) - 1]))
-        assert np.median(np.linalg.norm(err[:, :2], axis=1)) < 0.002 and np.median(err[:, 2]) < 0.01, err
-    with pytest.raises(TypeError, match="sync_grip must be a bool, got int"):
-        build_translator("tbc/FetchPush-v0", "tbc/YumiConstrainedPush-v0", ae, sync_grip=1)
-    with pytest.raises(ValueError, match="sync_grip needs a teacher robot that can be driven"):
-        build_translator("tbc/YumiConstrainedPush-v0", "tbc/YumiConstrainedPush-v0", PairedAutoencoder(36, 36),
-                         sync_grip=True)
-
-
-def test_move_grip_drives_the_grasp_point_and_keeps_the_object():
-    import gymnasium as gym
-
-    env = gym.make("tbc/FetchPush-v0").unwrapped
-    with pytest.raises(RuntimeError, match="call reset"):
-        env.move_grip(np.zeros(3))
-    obs, _ = env.reset(seed=0)
-    obj = env.task.object_qstate(env.data)
-    target = env.robot.to_table(obs["observation"][:3]) + [-0.05, 0.04, 0.03]
-    new = env.move_grip(target)
-    assert np.linalg.norm(env.robot.to_table(new["observation"][:3]) - target) < 0.002
-    np.testing.assert_allclose(env.task.object_qstate(env.data)[0], obj[0])
-    assert not np.any(env.data.qvel)  # the object was at rest: every velocity is zero
-    with pytest.raises(ValueError, match=r"finite \(3,\) table-frame position"):
-        env.move_grip(np.array([0.0, np.inf, 0.0]))
-    with pytest.raises(ValueError, match="max_steps must be an int >= 1"):
-        env.move_grip(target, max_steps=0)
-    yumi = gym.make("tbc/YumiConstrainedPush-v0").unwrapped
-    yumi.reset(seed=0)
-    with pytest.raises(NotImplementedError, match="cannot be driven to a grasp-point position"):
-        yumi.move_grip(np.array([0.0, 0.0, 0.1]))
-
-
 def test_move_object_checks_its_input():
     import gymnasium as gym
 

@@ -201,47 +201,6 @@ class ManipulationEnv(GoalEnv):
         self._last_obs = self._get_obs()
         return {k: v.copy() for k, v in self._last_obs.items()}
 
-    def move_grip(self, pos_table: np.ndarray, *, max_steps: int = 25, tol: float = 0.002) -> dict[str, np.ndarray]:
-        """Drive the robot's grasp point to a table-frame position while the object stays where it is.
-
-        For tools that re-synchronise a simulation with another one (``tbc.pipeline.Translator``'s
-        ``sync_grip``): up to ``max_steps`` settling steps of physics (the episode's step count does not
-        change), the object put back after each, until the grasp point is within ``tol`` metres (a target
-        the scene blocks, such as one below the table, is approached as far as it goes); then every velocity
-        is zeroed, the object's kept. Needs a robot with :meth:`~tbc.envs.robot.Robot.drive_grip` (Fetch).
-        Returns the new observation.
-
-        Example:
-            >>> import gymnasium as gym
-            >>> import numpy as np
-            >>> import tbc.envs
-            >>> env = gym.make("tbc/FetchPush-v0").unwrapped
-            >>> obs, _ = env.reset(seed=0)
-            >>> target = env.robot.to_table(obs["observation"][:3]) + [0.03, -0.02, 0.05]
-            >>> obs = env.move_grip(target)
-            >>> bool(np.linalg.norm(env.robot.to_table(obs["observation"][:3]) - target) < 0.002)
-            True
-        """
-        if self.task.spec is None:
-            raise RuntimeError("no task yet: call reset() first")
-        pos = np.asarray(pos_table, dtype=np.float64)
-        if pos.shape != (3,) or not np.all(np.isfinite(pos)):
-            raise ValueError(f"pos_table must be a finite (3,) table-frame position, got {np.asarray(pos_table).tolist()}")
-        if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:
-            raise ValueError(f"max_steps must be an int >= 1, got {max_steps!r}")
-        target = self.robot.to_world(pos)
-        kept = self.task.object_qstate(self.data)
-        for _ in range(max_steps):
-            if np.linalg.norm(self.robot.grip_pos(self.data) - target) < tol:
-                break
-            self.robot.drive_grip(self.model, self.data, target)
-            self.task.set_object_qstate(self.data, kept)
-        self.data.qvel[:] = 0.0
-        self.task.set_object_qstate(self.data, kept)
-        mujoco.mj_forward(self.model, self.data)
-        self._last_obs = self._get_obs()
-        return {k: v.copy() for k, v in self._last_obs.items()}
-
     def compute_reward(self, achieved_goal, desired_goal, info=None):
         """Batched reward: works on (..., 3) arrays, as HER needs."""
         if self.reward_type == "sparse":

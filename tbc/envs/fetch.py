@@ -153,14 +153,6 @@ class FetchRobot(Robot):
         data.mocap_pos[0] = data.xpos[self._gripper_body] + action[:3] * self.pos_scale
         data.mocap_quat[0] = data.xquat[self._gripper_body]
 
-    def drive_grip(self, model: mujoco.MjModel, data: mujoco.MjData, pos_world: np.ndarray) -> None:
-        """The mocap moved by the grip site's error to ``pos_world``, then one step of physics."""
-        err = np.asarray(pos_world, dtype=np.float64) - data.site_xpos[self._grip_site]
-        data.mocap_pos[0] = data.xpos[self._gripper_body] + err
-        data.mocap_quat[0] = data.xquat[self._gripper_body]
-        mujoco.mj_step(model, data, nstep=self.n_substeps)
-        self.after_step(model, data)
-
     def after_step(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         if self.block_gripper:
             data.qpos[self._finger_qpos] = 0.0

@@ -113,13 +113,6 @@ class Robot(ABC):
         action is a Cartesian displacement re-centred on the gripper every step (``None`` otherwise)."""
         return None
 
-    def drive_grip(self, model: mujoco.MjModel, data: mujoco.MjData, pos_world: np.ndarray) -> None:
-        """One settling step (``n_substeps`` of physics, no action) that moves the grasp point towards
-        ``pos_world``, for tools that re-synchronise this robot with another simulation
-        (:meth:`~tbc.envs.base.ManipulationEnv.move_grip`). Robots that cannot be driven so raise
-        ``NotImplementedError``."""
-        raise NotImplementedError(f"{self.name} cannot be driven to a grasp-point position")
-
     @abstractmethod
     def robot_geom_mask(self, model: mujoco.MjModel) -> np.ndarray:
         """Boolean mask over ``model.ngeom``: True for geoms that belong to the robot."""

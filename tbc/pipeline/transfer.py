@@ -13,8 +13,6 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
-from tbc.envs.robot import Robot
-
 __all__ = ["TranslatedEpisode", "Translator", "build_translator"]
 
 
@@ -95,14 +93,6 @@ class Translator:
             simulation. Like ``retry``, the teacher acts on the student's state; with both on, ``retry`` hardly
             ever fires (the teacher's object already is the student's when it holds). Off by default (the thesis
             runs the two simulators independently).
-        sync_grip: Also close the loop on the teacher's arm: before the teacher acts (from its second step on),
-            its grasp point is driven (:meth:`~tbc.envs.base.ManipulationEnv.move_grip`, its object held) to the
-            table-frame position of the student's pushing point: the gripper on the decoded grasp point with
-            ``pusher_gap``, the grasp point otherwise. With ``sync_object`` the teacher then acts on a state made
-            of the student's, so the translation is a function of the student's state and the teacher's phase
-            only (what a policy of the student's state can learn from the demos). The point-to-point
-            correspondence is given, not learnt: off by default, and figures with it are marked. Needs a
-            teacher robot with :meth:`~tbc.envs.robot.Robot.drive_grip` (Fetch).
         pusher_gap: ``None`` (the decoded grippers, the thesis) or a gap in metres, for a YuMi-constrained
             student on push tasks: one gripper goes on the decoded grasp point (where a one-fingered pusher
             such as Fetch's gripper is) and the other ``pusher_gap`` m away along y, on the side towards which
@@ -119,7 +109,7 @@ class Translator:
                  parked_at_start: bool = False,
                  blocked: tuple[tuple[str, ...], tuple[str, ...]] | None = None,
                  feedforward_source: str = "target", retry: bool = False,
-                 pusher_gap: float | None = None, sync_object: bool = False, sync_grip: bool = False) -> None:
+                 pusher_gap: float | None = None, sync_object: bool = False) -> None:
         if feedforward_source not in ("target", "teacher"):
             raise ValueError(f"feedforward_source must be 'target' or 'teacher', got {feedforward_source!r}")
         self.feedforward_source = feedforward_source
@@ -152,14 +142,6 @@ class Translator:
         if not isinstance(sync_object, bool):
             raise TypeError(f"sync_object must be a bool, got {type(sync_object).__name__}")
         self.sync_object = sync_object
-        if not isinstance(sync_grip, bool):
-            raise TypeError(f"sync_grip must be a bool, got {type(sync_grip).__name__}")
-        if sync_grip:
-            t_robot = teacher_env.unwrapped.robot
-            if type(t_robot).drive_grip is Robot.drive_grip:
-                raise ValueError(f"sync_grip needs a teacher robot that can be driven to a grasp point "
-                                 f"(Robot.drive_grip); {type(t_robot).__name__} has none")
-        self.sync_grip = sync_grip
         if pusher_gap is not None:
             from tbc.controllers.diff_ik import GAP_RANGE
 
@@ -217,14 +199,11 @@ class Translator:
             residual, t_moved = None, None
             if not t_done:
                 tu = t_env.unwrapped
-                retried = self.retry and not first and self.teacher.phase(0) == "hold" and self._student_off(s_obs)
-                if retried:
+                t_grip = tu.robot.grip_pos(tu.data).copy()
+                if self.retry and not first and self.teacher.phase(0) == "hold" and self._student_off(s_obs):
                     t_obs, retries = self._move_teacher_object(s_obs), retries + 1
-                if self.sync_grip and not first:
-                    t_obs = self._move_teacher_grip(side)
-                if self.sync_object and not first and not retried:
+                elif self.sync_object and not first:
                     t_obs = self._move_teacher_object(s_obs)
-                t_grip = tu.robot.grip_pos(tu.data).copy()  # after any re-synchronisation: t_moved is the step's own
                 t_action = self.teacher.act(t_obs, first=first)
                 t_obs, _, t_term, t_trunc, _ = t_env.step(t_action)
                 t_done = t_term or t_trunc
@@ -302,15 +281,6 @@ class Translator:
         pos[:2] = su.robot.to_table(np.asarray(s_obs["achieved_goal"], dtype=np.float64))[:2]
         return tu.move_object(pos)
 
-    def _move_teacher_grip(self, side: float) -> dict[str, np.ndarray]:
-        """``sync_grip``: the teacher's grasp point to the student's pushing point (table frame)."""
-        tu, su = self.teacher_env.unwrapped, self.student_env.unwrapped
-        if self.pusher_gap is not None:  # the gripper on the decoded point: the right one when pushing to +y
-            point = su.robot.gripper_centres(su.data)[1 if side > 0 else 0]
-        else:
-            point = su.robot.grip_pos(su.data)
-        return tu.move_grip(su.robot.to_table(point))
-
     def _anchor_on_teacher_object(self, td_s: TensorDict, t_obs: dict[str, np.ndarray]) -> None:
         rel_key, position_keys = self.anchor
         t_robot, s_robot = self.teacher_env.unwrapped.robot, self.student_env.unwrapped.robot
@@ -365,8 +335,7 @@ def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: floa
                      parked_at_start: bool = False, press_dwell: int = 0, press_lift: float = 0.0,
                      blocked_phases: tuple[str, ...] = (), feedforward: float = 0.0,
                      feedforward_source: str = "target", retry: bool = False,
-                     pusher_gap: float | None = None, sync_object: bool = False,
-                     sync_grip: bool = False) -> Translator:
+                     pusher_gap: float | None = None, sync_object: bool = False) -> Translator:
     """A :class:`Translator` for two env ids and a trained paired autoencoder (teacher = robot a).
 
     ``gain`` overrides the tracking controller's default gain; ``anchor=True`` makes the translation
@@ -383,9 +352,8 @@ def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: floa
     :class:`~tbc.controllers.tracking.YumiConstrainedTracker`; 0: the thesis' P-controller), that step taken
     from ``feedforward_source`` (``"target"`` or ``"teacher"``, see :class:`Translator`); ``retry=True`` has the
     teacher demonstrate a correction when it is done and the student is not, ``sync_object=True`` moves the
-    teacher's object to the student's before every teacher step, ``sync_grip=True`` its grasp point to the
-    student's, and ``pusher_gap`` has a YuMi-constrained student push with one gripper (all four: see
-    :class:`Translator`).
+    teacher's object to the student's before every teacher step, and ``pusher_gap`` has a YuMi-constrained student
+    push with one gripper (all three: see :class:`Translator`).
 
     Example:
         >>> import torch
@@ -435,4 +403,4 @@ def build_translator(teacher_id: str, student_id: str, model: Any, *, gain: floa
     blocked_spec = (tuple(blocked_phases), object_anchor_parts(robot)[1]) if blocked_phases else None
     return Translator(teacher_env, teacher, student_env, decode, tracker, anchor=anchor_spec, hold=hold_spec,
                       parked_at_start=parked_at_start, blocked=blocked_spec, feedforward_source=feedforward_source,
-                      retry=retry, pusher_gap=pusher_gap, sync_object=sync_object, sync_grip=sync_grip)
+                      retry=retry, pusher_gap=pusher_gap, sync_object=sync_object)

@@ -175,16 +175,6 @@ class Task:
         q = self._obj_qpos
         self.place_object(data, pos_table, data.qpos[q + 3 : q + 7].copy())
 
-    def object_qstate(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-        """Copies of the object's free-joint position and velocity (for :meth:`set_object_qstate`)."""
-        q, v = self._obj_qpos, self._obj_qvel
-        return data.qpos[q : q + 7].copy(), data.qvel[v : v + 6].copy()
-
-    def set_object_qstate(self, data: mujoco.MjData, state: tuple[np.ndarray, np.ndarray]) -> None:
-        """Put back a state taken by :meth:`object_qstate`."""
-        q, v = self._obj_qpos, self._obj_qvel
-        data.qpos[q : q + 7], data.qvel[v : v + 6] = state
-
     # -- per step ----------------------------------------------------------------------------
     def after_step(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         """Variant logic run after each env step (button release, ...)."""
