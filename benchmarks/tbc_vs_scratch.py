@@ -341,6 +341,8 @@ def main() -> None:
                         help="stop each run after its first evaluation at or above SUCCESS (resumable; flagged "
                              "unfinished); runs that already reached it are skipped")
     parser.add_argument("--merge-only", action="store_true")
+    parser.add_argument("--demos-only", action="store_true",
+                        help="make the demo set (if missing) and stop: for bc_pretraining.py or a later run")
     args = parser.parse_args()
     if bool(args.scratch_set) != (args.scratch_variant is not None):
         parser.error("--scratch-set and --scratch-variant go together (other scratch settings need their own folder)")
@@ -376,6 +378,8 @@ def main() -> None:
                 parser.error(f"--demo-set must start with 'demos', got {args.demo_set!r}")
             make_demos(args.teacher, args.student, task, args.model, args.demo_attempts, args.demo_seed, args.keep,
                        args.demo_set, translation)
+        if args.demos_only:
+            return
         jobs = [(kind, seed, args.teacher, args.student, task, str(args.model), args.frames, args.scratch_frames, common,
                  overrides, args.variant, args.demo_set, args.extend_from, args.stop_at, args.scratch_variant,
                  scratch_overrides, translation) for task in args.tasks for seed in args.seeds for kind in args.kinds]
