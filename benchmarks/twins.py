@@ -23,6 +23,7 @@ RUNS = Path(__file__).resolve().parent.parent / "runs" / "twins"
 PAIRS = {
     "fetch_to_yumiconstrained": ("tbc/FetchPickAndPlace-v0", "tbc/YumiConstrainedPickAndPlace-v0"),
     "hand_to_yumiconstrained": ("tbc/HandPickAndPlace-v0", "tbc/YumiConstrainedPickAndPlace-v0"),
+    "handtips_to_yumiconstrained": ("tbc/HandTipsPickAndPlace-v0", "tbc/YumiConstrainedPickAndPlace-v0"),
     "fetch_to_fetchsphere": ("tbc/FetchPickAndPlace-v0", "tbc/FetchPickAndPlaceSphere-v0"),
 }
 

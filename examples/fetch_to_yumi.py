@@ -62,7 +62,8 @@ def main(argv: list[str] | None = None) -> dict:
     if args.squeeze_below is not None and not args.squeeze_below > 0:
         parser.error(f"--squeeze-below must be > 0, got {args.squeeze_below}")
     if args.via_prob is None:
-        args.via_prob = 0.5 if args.task.startswith("Push") and "Hand" not in (args.teacher, args.student) else 0.0
+        args.via_prob = 0.5 if args.task.startswith("Push") and not any(
+            r.startswith("Hand") for r in (args.teacher, args.student)) else 0.0
     button = args.task == "PickAndPlaceButton"
     if args.touch_prob is None:
         args.touch_prob = 0.3 if button else 0.0

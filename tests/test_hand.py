@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 import tbc.envs
-from tbc.envs.hand import HandRobot
+from tbc.envs.hand import FINGERTIP_SITES, HandRobot
 from tbc.envs.hand_scene import FOREARM_HIGH, FOREARM_LOW, HAND_JOINTS
 
-HAND_IDS = [i for i in tbc.envs.ENV_IDS if i.startswith("tbc/Hand")]
+HAND_IDS = [i for i, e in tbc.envs.REGISTRY.items() if e.robot == "Hand"]
 
 
 def test_hand_ids_registered():
@@ -41,6 +41,30 @@ def test_observation_layout_and_geom_mask():
     assert not mask[u.task.obj_geom] and not mask[names.index("table0")]
     fric = model.geom_friction[names.index("robot0:C_ffdistal")]
     np.testing.assert_allclose(fric, HandRobot.object_friction)
+
+
+def test_handtips_observes_the_fingertip_centroid_and_nothing_else_changes():
+    assert [i for i, e in tbc.envs.REGISTRY.items() if e.robot == "HandTips"] == [
+        "tbc/HandTipsPush-v0", "tbc/HandTipsPickAndPlace-v0"]
+    tips, palm = gym.make("tbc/HandTipsPickAndPlace-v0"), gym.make("tbc/HandPickAndPlace-v0")
+    rng = np.random.default_rng(0)
+    ot, _ = tips.reset(seed=5)
+    op, _ = palm.reset(seed=5)
+    for _ in range(5):  # same seed and actions: the same physics, only features 9:15 differ
+        a = rng.uniform(-1, 1, 23).astype(np.float32)
+        ot, *_ = tips.step(a)
+        op, *_ = palm.step(a)
+    u = tips.unwrapped
+    ids = [mujoco.mj_name2id(u.model, mujoco.mjtObj.mjOBJ_SITE, n) for n in FINGERTIP_SITES]
+    centroid = u.data.site_xpos[ids].mean(axis=0)
+    o, p = ot["observation"].astype(np.float64), op["observation"].astype(np.float64)
+    np.testing.assert_allclose(o[9:12], centroid, atol=1e-6)
+    np.testing.assert_allclose(o[12:15], ot["achieved_goal"] - centroid, atol=1e-5)
+    np.testing.assert_allclose(p[9:12], palm.unwrapped.robot.palm_pos(palm.unwrapped.data), atol=1e-6)
+    keep = np.r_[0:9, 15:75]
+    np.testing.assert_allclose(o[keep], p[keep], atol=1e-6)
+    assert np.abs(o[9:12] - p[9:12]).max() > 0.05  # the centroid is ~13 cm ahead of the palm centre
+    assert tbc.envs.object_offset_slice("HandTips") == (12, 15)
 
 
 def test_bad_arguments():
@@ -165,3 +189,17 @@ def test_random_actions_stay_stable():
         assert all(np.isfinite(v).all() for v in obs.values())
         if truncated:
             env.reset()
+
+
+def test_a_handtips_model_refuses_the_palm_hand(tmp_path):
+    import torch
+
+    from tbc.models import PairedAutoencoder
+
+    layout = {"robot_a": tbc.envs.REGISTRY["tbc/HandTipsPickAndPlace-v0"].robot, "robot_b": "YumiConstrained"}
+    model = PairedAutoencoder(78, 30, layout=layout, latent_dim=4)
+    model.fit_scalers(torch.randn(32, 78), torch.randn(32, 30))
+    path = model.save(tmp_path / "tips.pt")
+    PairedAutoencoder.load(path, expected_layout={"robot_a": "HandTips"})
+    with pytest.raises(ValueError, match="robot_a is 'HandTips' in the file, expected 'Hand'"):
+        PairedAutoencoder.load(path, expected_layout={"robot_a": tbc.envs.REGISTRY["tbc/HandPush-v0"].robot})

@@ -15,7 +15,7 @@ from tbc.teachers import HandPickAndPlaceTeacher, HandPushTeacher, make_teacher
 
 torch.set_num_threads(1)
 
-HAND_IDS = [i for i in tbc.envs.ENV_IDS if i.startswith("tbc/Hand")]
+HAND_IDS = [i for i, e in tbc.envs.REGISTRY.items() if e.robot == "Hand"]
 
 
 @pytest.mark.parametrize("env_id", HAND_IDS)
@@ -28,6 +28,9 @@ def test_make_teacher_picks_the_hand_teachers():
     for env_id in HAND_IDS:
         expected = HandPushTeacher if "Push" in env_id else HandPickAndPlaceTeacher
         assert type(make_teacher(gym.make(env_id))) is expected
+    # the fingertip-observed Hand is the same robot to its teachers
+    assert type(make_teacher(gym.make("tbc/HandTipsPush-v0"))) is HandPushTeacher
+    assert type(make_teacher(gym.make("tbc/HandTipsPickAndPlace-v0"))) is HandPickAndPlaceTeacher
 
 
 def test_hand_teacher_as_torchrl_policy_resets_phase_per_episode():

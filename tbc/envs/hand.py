@@ -27,7 +27,7 @@ from tbc.envs.hand_scene import (
 from tbc.envs.robot import ObjectState, Robot
 from tbc.envs.task_spec import Workspace
 
-__all__ = ["GRASP_POSTURE", "SPHERE_GRASP_POSTURE", "HandRobot"]
+__all__ = ["FINGERTIP_SITES", "GRASP_POSTURE", "SPHERE_GRASP_POSTURE", "HandRobot", "HandTipsRobot"]
 
 #: Actuator targets (rad) of the scripted grasp of the cube; actuators not named stay at 0. The wrist
 #: flexes a little, the four fingers bend at the knuckle and curl round the far face, the thumb swings
@@ -57,6 +57,8 @@ SPHERE_GRASP_POSTURE: dict[str, float] = {
     "robot0:A_THJ1": 0.467,
     "robot0:A_THJ0": -0.966,
 }
+#: The five fingertip sites whose centroid :class:`HandTipsRobot` observes in place of the palm centre.
+FINGERTIP_SITES: tuple[str, ...] = tuple(f"robot0:S_{f}tip" for f in ("ff", "mf", "rf", "lf", "th"))
 #: Where the object centre goes relative to the grasp site for the scripted grasp (world frame).
 _GRASP_SHIFT = {"box": np.zeros(3), "sphere": np.array([-0.002, 0.007, 0.002])}
 
@@ -361,3 +363,56 @@ class HandRobot(Robot):
         data.time = saved[0]
         mujoco.mj_forward(model, data)
         return bool(held)
+
+
+class HandTipsRobot(HandRobot):
+    """The Shadow Hand observed from its fingertips: :class:`HandRobot` with another reference point.
+
+    Everything but two observation features is :class:`HandRobot`'s (scene, actions, teachers, grasped
+    starts). Features ``9:12`` are the centroid of the five fingertip sites (:data:`FINGERTIP_SITES`)
+    instead of the palm centre, and ``12:15`` are ``object position - centroid``. The fingertips are what
+    touches the object when the hand pushes: while the scripted teacher pushes a box, the centroid stays
+    about 1.8 cm behind and 2.4 cm above the leading fingertip, the grasp site 3.7 / 4.1 cm. A shared
+    space trained on Hand twins seen this way transfers Push to YuMi better than one trained on the palm
+    features (see BENCHMARKS.md, *Hand -> YuMi from the fingertips*).
+
+    The robot has its own name (``"HandTips"``) and env ids (``tbc/HandTips<Task>-v0``), so twin data and
+    models record which layout they were made with, and a model trained on one refuses the other.
+
+    Example:
+        >>> import gymnasium as gym
+        >>> import numpy as np
+        >>> import tbc.envs  # registers the ids
+        >>> env = gym.make("tbc/HandTipsPush-v0")
+        >>> obs, _ = env.reset(seed=0)
+        >>> u = env.unwrapped
+        >>> bool(np.allclose(obs["observation"][9:12], u.robot.tips_centroid(u.data), atol=1e-6))
+        True
+    """
+
+    name = "HandTips"
+
+    def bind(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        self._tip_sites = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, n) for n in FINGERTIP_SITES])
+        if self._tip_sites.min() < 0:
+            raise RuntimeError(f"the compiled model lacks the fingertip sites {FINGERTIP_SITES}")
+        super().bind(model, data)
+
+    def tips_centroid(self, data: mujoco.MjData) -> np.ndarray:
+        """World position of the centroid of the five fingertip sites.
+
+        Example:
+            >>> import gymnasium as gym
+            >>> import tbc.envs
+            >>> u = gym.make("tbc/HandTipsPush-v0").unwrapped
+            >>> bool(u.robot.tips_centroid(u.data)[0] > u.robot.palm_pos(u.data)[0] + 0.1)  # fingers along +x
+            True
+        """
+        return data.site_xpos[self._tip_sites].mean(axis=0)
+
+    def observe(self, model: mujoco.MjModel, data: mujoco.MjData, obj: ObjectState) -> np.ndarray:
+        out = super().observe(model, data, obj)
+        centroid = self.tips_centroid(data)
+        out[9:12] = centroid
+        out[12:15] = obj.pos - centroid
+        return out

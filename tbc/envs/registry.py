@@ -33,10 +33,12 @@ BASIC_TASKS = ("Push", "PushSphere", "PickAndPlace", "PickAndPlaceSphere")
 ROBOTS: dict[str, tuple[str, tuple[str, ...]]] = {
     "Fetch": ("tbc.envs.fetch:FetchRobot", ALL_TASKS),
     "Hand": ("tbc.envs.hand:HandRobot", BASIC_TASKS),
+    "HandTips": ("tbc.envs.hand:HandTipsRobot", ("Push", "PickAndPlace")),
     "YumiConstrained": ("tbc.envs.yumi:YumiConstrainedRobot", ALL_TASKS),
     "Yumi": ("tbc.envs.yumi:YumiRobot", BASIC_TASKS),
 }
-EPISODE_STEPS: dict[str, tuple[int, int]] = {"Fetch": (50, 80), "Hand": (100, 200), "YumiConstrained": (50, 80),
+EPISODE_STEPS: dict[str, tuple[int, int]] = {"Fetch": (50, 80), "Hand": (100, 200), "HandTips": (100, 200),
+                                             "YumiConstrained": (50, 80),
                                              "Yumi": (50, 80)}
 
 SPHERE_RADIUS = 0.025

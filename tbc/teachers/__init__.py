@@ -27,6 +27,8 @@ _TEACHERS: dict[tuple[str, str], type[ScriptedTeacher]] = {
     ("Fetch", "PickAndPlacePlatform"): FetchPickAndPlaceTeacher,
     ("Hand", "Push"): HandPushTeacher,
     ("Hand", "PickAndPlace"): HandPickAndPlaceTeacher,
+    ("HandTips", "Push"): HandPushTeacher,
+    ("HandTips", "PickAndPlace"): HandPickAndPlaceTeacher,
     ("YumiConstrained", "Push"): YumiConstrainedTeacher,
     ("YumiConstrained", "PickAndPlace"): YumiConstrainedTeacher,
     ("YumiConstrained", "PickAndPlaceButton"): YumiConstrainedTeacher,
