@@ -9,9 +9,11 @@ sorts every failure (student's object not within the env's threshold of the goal
 
 On Push tasks it also breaks the episodes down by push direction (``_common.by_push_direction``).
 
-Usage: python benchmarks/zero_shot_failures.py --model PATH [--task Push] [--episodes 60]
+Usage: python benchmarks/zero_shot_failures.py --model PATH [PATH ...] [--task Push] [--episodes 60]
 [--eval-seed 8000000] [--anchor] [--hold] [--name zero_shot_failures]
-Writes ``benchmarks/results/<name>.json``.
+Several ``--model`` paths are translated as their :class:`~tbc.models.PairedAutoencoderEnsemble` (the mean
+of the members' cross-decoded states). Every model must have been trained on the ``--teacher`` and
+``--student`` robots (their layouts are checked). Writes ``benchmarks/results/<name>.json``.
 """
 
 from __future__ import annotations
@@ -48,7 +50,8 @@ def sort_failures(episodes, threshold: float) -> dict[str, int]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--model", type=Path, required=True)
+    parser.add_argument("--model", type=Path, nargs="+", required=True,
+                        help="a shared-space model, or several: translated as their ensemble")
     parser.add_argument("--teacher", default="Fetch")
     parser.add_argument("--student", default="YumiConstrained")
     parser.add_argument("--task", default="Push")
@@ -63,13 +66,21 @@ def main() -> None:
     if args.episodes < 1:
         parser.error(f"--episodes must be >= 1, got {args.episodes}")
     tbc.limit_threads(1)
-    from tbc.models import PairedAutoencoder
+    from tbc.envs.registry import ROBOTS
+    from tbc.models import PairedAutoencoder, PairedAutoencoderEnsemble
     from tbc.pipeline import build_translator
 
+    for robot in (args.teacher, args.student):
+        if robot not in ROBOTS:
+            parser.error(f"unknown robot {robot!r} (--teacher/--student); valid robots: {sorted(ROBOTS)}")
     try:
-        model = PairedAutoencoder.load(args.model)
+        members = [PairedAutoencoder.load(p) for p in args.model]
+        for path, member in zip(args.model, members, strict=True):
+            if member.layout and "robot_a" in member.layout:  # files from before layouts recorded robots pass
+                member.check_layout({"robot_a": args.teacher, "robot_b": args.student}, source=str(path))
     except (FileNotFoundError, ValueError) as err:
         parser.error(f"--model: {err}")
+    model = members[0] if len(members) == 1 else PairedAutoencoderEnsemble(members)
     tr = build_translator(f"tbc/{args.teacher}{args.task}-v0", f"tbc/{args.student}{args.task}-v0", model,
                           anchor=args.anchor, hold=args.hold, squeeze_below=args.squeeze_below, gain=args.gain,
                           feedforward=args.feedforward, feedforward_source=args.feedforward_source,
@@ -93,7 +104,7 @@ def main() -> None:
         metrics.update(by_push_direction(f"{key}/by_direction", rows))
     print(metrics, flush=True)
     write_result(args.name, seeds=[args.eval_seed], metrics=metrics,
-                 extra={"model": str(args.model), "anchor": args.anchor, "hold": args.hold, "squeeze_below": args.squeeze_below,
+                 extra={"model": str(args.model[0]) if len(args.model) == 1 else [str(p) for p in args.model], "anchor": args.anchor, "hold": args.hold, "squeeze_below": args.squeeze_below,
                         "gain": args.gain, "feedforward": args.feedforward, "feedforward_source": args.feedforward_source,
                         "blocked_phases": list(args.blocked_phases), "retry": args.retry, "sync_object": args.sync_object, "pusher_gap": args.pusher_gap, "episodes": args.episodes, "threshold": threshold})
 

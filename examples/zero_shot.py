@@ -3,6 +3,7 @@
 Usage:
     python examples/zero_shot.py --model runs/shared_space.pt --task PickAndPlace --episodes 300
     python examples/zero_shot.py --quick --model runs/shared_space_quick.pt          # 5 episodes
+    python examples/zero_shot.py --model a.pt b.pt c.pt --teacher HandTips --task Push --anchor  # an ensemble
 
 Prints and writes (``--out``, JSON) success at the last step and at any step.
 """
@@ -18,7 +19,9 @@ import tbc
 
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--model", type=Path, required=True, help="a model from examples/train_shared_space.py")
+    parser.add_argument("--model", type=Path, nargs="+", required=True,
+                        help="a model from examples/train_shared_space.py, or several: translated as their "
+                             "ensemble (tbc.models.PairedAutoencoderEnsemble, the mean of their decoded states)")
     parser.add_argument("--teacher", default="Fetch")
     parser.add_argument("--student", default="YumiConstrained")
     parser.add_argument("--task", default="PickAndPlace")
@@ -56,7 +59,7 @@ def main(argv: list[str] | None = None) -> dict:
         parser.error(f"--feedforward must be >= 0, got {args.feedforward}")
     tbc.limit_threads(1)
     from tbc.envs import ENV_IDS, REGISTRY
-    from tbc.models import PairedAutoencoder
+    from tbc.models import PairedAutoencoder, PairedAutoencoderEnsemble
     from tbc.pipeline import build_translator
 
     teacher_id, student_id = f"tbc/{args.teacher}{args.task}-v0", f"tbc/{args.student}{args.task}-v0"
@@ -64,10 +67,12 @@ def main(argv: list[str] | None = None) -> dict:
         if env_id not in ENV_IDS:
             parser.error(f"unknown env id {env_id!r} (from --teacher/--student/--task); valid: {list(ENV_IDS)}")
     try:  # a missing, corrupt or foreign model file, or one of another robot pair, stops here
-        model = PairedAutoencoder.load(args.model)
-        if model.layout and "robot_a" in model.layout:
-            model.check_layout({"robot_a": REGISTRY[teacher_id].robot, "robot_b": REGISTRY[student_id].robot},
-                               source=str(args.model))
+        members = [PairedAutoencoder.load(path) for path in args.model]
+        for path, member in zip(args.model, members, strict=True):
+            if member.layout and "robot_a" in member.layout:
+                member.check_layout({"robot_a": REGISTRY[teacher_id].robot, "robot_b": REGISTRY[student_id].robot},
+                                    source=str(path))
+        model = members[0] if len(members) == 1 else PairedAutoencoderEnsemble(members)
         tr = build_translator(teacher_id, student_id, model, gain=args.gain, anchor=args.anchor, hold=args.hold,
                               squeeze_below=args.squeeze_below, feedforward=args.feedforward,
                               feedforward_source=args.feedforward_source, retry=args.retry,
@@ -77,7 +82,7 @@ def main(argv: list[str] | None = None) -> dict:
     n_a = tr.teacher_env.unwrapped.robot.observation_dim + 3
     n_b = tr.student_env.unwrapped.robot.observation_dim + 3
     if (model.n_a, model.n_b) != (n_a, n_b):
-        parser.error(f"--model: {args.model} maps {model.n_a} -> {model.n_b} features, the envs need {n_a} -> {n_b}")
+        parser.error(f"--model: {' '.join(map(str, args.model))} maps {model.n_a} -> {model.n_b} features, the envs need {n_a} -> {n_b}")
     n = 5 if args.quick else args.episodes
     result = {"task": args.task, "episodes": n, **tr.zero_shot(range(args.seed, args.seed + n))}
     print(json.dumps(result))

@@ -101,6 +101,9 @@ def test_shared_space_and_zero_shot_quick(tmp_path):
     out = _load("zero_shot").main(["--quick", "--model", str(tmp_path / "ae.pt"), "--out", str(tmp_path / "zs.json")])
     assert out["episodes"] == 5 and 0.0 <= out["success"] <= out["success_any"] <= 1.0
     assert json.loads((tmp_path / "zs.json").read_text()) == out
+    # several models are translated as their ensemble: two copies of one model translate as that model
+    twice = _load("zero_shot").main(["--quick", "--model", str(tmp_path / "ae.pt"), str(tmp_path / "ae.pt")])
+    assert twice == out
     fed = _load("zero_shot").main(["--quick", "--model", str(tmp_path / "ae.pt"), "--feedforward", "1",
                                    "--feedforward-source", "teacher", "--gain", "0.3"])
     assert fed["episodes"] == 5 and 0.0 <= fed["success"] <= fed["success_any"] <= 1.0

@@ -201,6 +201,9 @@ def test_zero_shot_usage_errors(capsys, model_files, tmp_path):
                  r"plain\.pt maps 28 -> 28 features, the envs need 28 -> \d+")
     _usage_error(capsys, "zero_shot", ["--model", fetch, "--student", "Hand", "--teacher", "Fetch"],
                  r"--model: .*(layout mismatch|no tracking controller)")
+    # an ensemble is checked member by member
+    _usage_error(capsys, "zero_shot", ["--model", str(model_files["plain"]), fetch],
+                 r"fetch_fetch\.pt: layout mismatch: robot_b is 'Fetch' in the file, expected 'YumiConstrained'")
 
 
 def test_training_recipes_usage_errors(capsys, model_files, tmp_path):
