@@ -11,7 +11,10 @@ on validation (a rerun reuses the saved members).
 Usage: python benchmarks/shared_space_ensemble.py --twins runs/twins/fetch_to_yumiconstrained --members 3 \
            --tasks PickAndPlace --name ensemble_pnp
 With ``--models a.pt b.pt ...`` the members are those saved models instead (e.g. the ``_cycle<k>.pt`` files
-of ``benchmarks/shared_space_cycles.py --no-realign``) and nothing is trained.
+of ``benchmarks/shared_space_cycles.py --no-realign``) and nothing is trained. With ``--from-results r1 r2 ...
+--top K`` they are the ``K`` restarts ranked best on validation in those ``shared_space_cycles.py`` result
+files (``results/<r>.json``; each restart's ``_cycle<k>.pt`` beside the run's model), best first, so
+``--sizes 1 2 ... K`` scores the ensembles of the top 1, 2, ... K.
 Writes ``benchmarks/results/<name>.json``; trained members go to
 ``runs/zero_shot/<twins>_members_e<epochs>_s<seed>/member<k>.pt``.
 """
@@ -36,6 +39,10 @@ def main() -> None:
     parser.add_argument("--members", type=int, default=3)
     parser.add_argument("--models", type=Path, nargs="+", default=None,
                         help="saved models to use as the members (no training; sets --members to their count)")
+    parser.add_argument("--from-results", nargs="+", default=None, metavar="NAME",
+                        help="shared_space_cycles.py result names (results/<name>.json) whose restarts to rank by "
+                             "validation success; the best --top of them become the members")
+    parser.add_argument("--top", type=int, default=4, help="members taken with --from-results")
     parser.add_argument("--sizes", type=int, nargs="*", default=None,
                         help="ensemble sizes to score (default: only --members; empty: none)")
     parser.add_argument("--pick", type=int, nargs="*", default=None,
@@ -52,6 +59,18 @@ def main() -> None:
     parser.add_argument("--name", default="shared_space_ensemble")
     add_tracker_arguments(parser)
     args = parser.parse_args()
+    ranking: list[tuple[float, str]] = []
+    if args.from_results is not None:
+        if args.models is not None:
+            parser.error("--models and --from-results exclude each other")
+        try:
+            ranking = rank_restarts(args.from_results, args.tasks)
+        except (FileNotFoundError, ValueError) as err:
+            parser.error(f"--from-results: {err}")
+        if not 1 <= args.top <= len(ranking):
+            parser.error(f"--top must be in [1, {len(ranking)}] (the restarts found), got {args.top}")
+        ranking = ranking[: args.top]
+        args.models = [Path(path) for _, path in ranking]
     if args.models is not None:
         missing = [str(p) for p in args.models if not p.is_file()]
         if missing:
@@ -105,12 +124,47 @@ def main() -> None:
                 print(f"ensemble {label} (members {idx}), {task}, {split}: {zs}", flush=True)
     write_result(args.name, seeds=[args.seed], metrics=metrics,
                  extra={"twins": str(args.twins), "members": [str(p) for p in paths], "subsets": subsets,
+                        "ranked_from": args.from_results, "ranking": [[v, p] for v, p in ranking],
                         "anchor": args.anchor, "hold": args.hold, "val_episodes": args.val_episodes,
                         "episodes": 0 if args.val_only else args.episodes, "gain": args.gain,
                         "feedforward": args.feedforward, "feedforward_source": args.feedforward_source,
                         "blocked_phases": list(args.blocked_phases), "retry": args.retry, "sync_object": args.sync_object, "pusher_gap": args.pusher_gap,
                         # with --models the members were trained elsewhere: their files hold their settings
                         "shared_space": None if args.models else json.loads(json.dumps(cfg.__dict__, default=str))})
+
+
+def rank_restarts(names: list[str], tasks: list[str]) -> list[tuple[float, str]]:
+    """``(validation success, model path)`` of every restart in ``shared_space_cycles.py`` result files, best first.
+
+    A restart's validation success is the mean over ``tasks`` of its ``cycle<k>/<pair>/<task>/val_success_last``;
+    its model is ``<model stem>_cycle<k>.pt`` beside the run's ``model`` (a relative path is taken from the
+    working directory, else from the repository root). Ties keep file and cycle order.
+    """
+    from _common import RESULTS
+
+    out: list[tuple[float, str]] = []
+    for name in names:
+        path = Path(name) if name.endswith(".json") else RESULTS / f"{name}.json"
+        if not path.is_file():
+            raise FileNotFoundError(f"no result file {path}")
+        data = json.loads(path.read_text())
+        model, metrics = Path(data["model"]), data["metrics"]
+        if not model.is_absolute() and not model.exists():  # recorded relative to the repository root
+            model = RESULTS.parent.parent / model
+        for c in range(len(metrics)):
+            keys = [k for k in metrics if k.startswith(f"cycle{c}/") for t in tasks
+                    if k.endswith(f"/{t.lower()}/val_success_last")]
+            if not keys:
+                break
+            if len(keys) != len(tasks):
+                raise ValueError(f"{path}: cycle {c} lacks a validation success for one of the tasks {tasks}")
+            member = model.with_name(f"{model.stem}_cycle{c}.pt")
+            if not member.is_file():
+                raise FileNotFoundError(f"{path}: restart {c}'s model {member} is missing")
+            out.append((float(sum(metrics[k] for k in keys) / len(keys)), str(member)))
+        if not any(p.startswith(str(model.with_name(model.stem))) for _, p in out):
+            raise ValueError(f"{path}: no per-restart validation success (not a shared_space_cycles.py result?)")
+    return sorted(out, key=lambda r: -r[0])
 
 
 if __name__ == "__main__":

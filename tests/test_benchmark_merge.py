@@ -166,3 +166,27 @@ def test_tbc_merge_medians_cover_kept_curves_and_ratios_compare_common_seeds(tmp
     assert metrics[f"ratio_steps_to_0.9/tbc_x_p/{env}"] == round(50 / 150, 3)  # against scratch seeds 0 and 1 only
     assert metrics[f"ratio_seeds/tbc_x_p/{env}"] == 2
     sys.modules.pop("tbc_vs_scratch", None)
+
+
+def test_ensemble_members_ranked_from_restart_results(tmp_path, monkeypatch):
+    """benchmarks/shared_space_ensemble.py --from-results: every restart of the runs, best on validation first."""
+    monkeypatch.syspath_prepend(str(BENCH))
+    import _common
+    from shared_space_ensemble import rank_restarts
+
+    monkeypatch.setattr(_common, "RESULTS", tmp_path)
+    key = "cycle{}/hand_to_yumiconstrained/push/val_success_last"
+    for name, vals in (("a", [0.2, 0.5]), ("b", [0.4, 0.1, 0.45])):
+        model = tmp_path / f"{name}.pt"
+        for c in range(len(vals)):
+            model.with_name(f"{name}_cycle{c}.pt").write_bytes(b"")
+        metrics = {key.format(c): v for c, v in enumerate(vals)} | {"best_cycle": 0}
+        (tmp_path / f"{name}.json").write_text(json.dumps({"model": str(model), "metrics": metrics}))
+    ranked = rank_restarts(["a", "b"], ["Push"])
+    assert [(v, Path(p).name) for v, p in ranked] == [
+        (0.5, "a_cycle1.pt"), (0.45, "b_cycle2.pt"), (0.4, "b_cycle0.pt"), (0.2, "a_cycle0.pt"), (0.1, "b_cycle1.pt")]
+    (tmp_path / "b_cycle1.pt").unlink()
+    with pytest.raises(FileNotFoundError, match=r"restart 1's model .*b_cycle1\.pt is missing"):
+        rank_restarts(["b"], ["Push"])
+    with pytest.raises(FileNotFoundError, match="no result file"):
+        rank_restarts(["c"], ["Push"])
