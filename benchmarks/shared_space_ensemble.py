@@ -151,6 +151,7 @@ def rank_restarts(names: list[str], tasks: list[str]) -> list[tuple[float, str]]
         model, metrics = Path(data["model"]), data["metrics"]
         if not model.is_absolute() and not model.exists():  # recorded relative to the repository root
             model = RESULTS.parent.parent / model
+        found = 0
         for c in range(len(metrics)):
             keys = [k for k in metrics if k.startswith(f"cycle{c}/") for t in tasks
                     if k.endswith(f"/{t.lower()}/val_success_last")]
@@ -162,7 +163,8 @@ def rank_restarts(names: list[str], tasks: list[str]) -> list[tuple[float, str]]
             if not member.is_file():
                 raise FileNotFoundError(f"{path}: restart {c}'s model {member} is missing")
             out.append((float(sum(metrics[k] for k in keys) / len(keys)), str(member)))
-        if not any(p.startswith(str(model.with_name(model.stem))) for _, p in out):
+            found += 1
+        if not found:
             raise ValueError(f"{path}: no per-restart validation success (not a shared_space_cycles.py result?)")
     return sorted(out, key=lambda r: -r[0])
 

@@ -67,20 +67,16 @@ def main() -> None:
         parser.error(f"--episodes must be >= 1, got {args.episodes}")
     tbc.limit_threads(1)
     from tbc.envs.registry import ROBOTS
-    from tbc.models import PairedAutoencoder, PairedAutoencoderEnsemble
+    from tbc.models import load_translation_model
     from tbc.pipeline import build_translator
 
     for robot in (args.teacher, args.student):
         if robot not in ROBOTS:
             parser.error(f"unknown robot {robot!r} (--teacher/--student); valid robots: {sorted(ROBOTS)}")
     try:
-        members = [PairedAutoencoder.load(p) for p in args.model]
-        for path, member in zip(args.model, members, strict=True):
-            if member.layout and "robot_a" in member.layout:  # files from before layouts recorded robots pass
-                member.check_layout({"robot_a": args.teacher, "robot_b": args.student}, source=str(path))
+        model = load_translation_model(args.model, {"robot_a": args.teacher, "robot_b": args.student})
     except (FileNotFoundError, ValueError) as err:
         parser.error(f"--model: {err}")
-    model = members[0] if len(members) == 1 else PairedAutoencoderEnsemble(members)
     tr = build_translator(f"tbc/{args.teacher}{args.task}-v0", f"tbc/{args.student}{args.task}-v0", model,
                           anchor=args.anchor, hold=args.hold, squeeze_below=args.squeeze_below, gain=args.gain,
                           feedforward=args.feedforward, feedforward_source=args.feedforward_source,

@@ -59,7 +59,7 @@ def main(argv: list[str] | None = None) -> dict:
         parser.error(f"--feedforward must be >= 0, got {args.feedforward}")
     tbc.limit_threads(1)
     from tbc.envs import ENV_IDS, REGISTRY
-    from tbc.models import PairedAutoencoder, PairedAutoencoderEnsemble
+    from tbc.models import load_translation_model
     from tbc.pipeline import build_translator
 
     teacher_id, student_id = f"tbc/{args.teacher}{args.task}-v0", f"tbc/{args.student}{args.task}-v0"
@@ -67,12 +67,8 @@ def main(argv: list[str] | None = None) -> dict:
         if env_id not in ENV_IDS:
             parser.error(f"unknown env id {env_id!r} (from --teacher/--student/--task); valid: {list(ENV_IDS)}")
     try:  # a missing, corrupt or foreign model file, or one of another robot pair, stops here
-        members = [PairedAutoencoder.load(path) for path in args.model]
-        for path, member in zip(args.model, members, strict=True):
-            if member.layout and "robot_a" in member.layout:
-                member.check_layout({"robot_a": REGISTRY[teacher_id].robot, "robot_b": REGISTRY[student_id].robot},
-                                    source=str(path))
-        model = members[0] if len(members) == 1 else PairedAutoencoderEnsemble(members)
+        model = load_translation_model(args.model, {"robot_a": REGISTRY[teacher_id].robot,
+                                                    "robot_b": REGISTRY[student_id].robot})
         tr = build_translator(teacher_id, student_id, model, gain=args.gain, anchor=args.anchor, hold=args.hold,
                               squeeze_below=args.squeeze_below, feedforward=args.feedforward,
                               feedforward_source=args.feedforward_source, retry=args.retry,

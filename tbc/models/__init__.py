@@ -8,7 +8,7 @@ Example:
 
 from __future__ import annotations
 
-from tbc.models.ensemble import PairedAutoencoderEnsemble
+from tbc.models.ensemble import PairedAutoencoderEnsemble, load_translation_model
 from tbc.models.paired_autoencoder import (
     ACTIVATIONS,
     PairedAutoencoder,
@@ -33,5 +33,6 @@ __all__ = [
     "Standardizer",
     "make_features",
     "normalize_layout",
+    "load_translation_model",
     "train_shared_space",
 ]

@@ -11,7 +11,7 @@ with the same observation layouts.
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +20,7 @@ from torch import nn
 
 from tbc.models.paired_autoencoder import PairedAutoencoder
 
-__all__ = ["PairedAutoencoderEnsemble"]
+__all__ = ["PairedAutoencoderEnsemble", "load_translation_model"]
 
 
 class PairedAutoencoderEnsemble(nn.Module):
@@ -85,3 +85,38 @@ class PairedAutoencoderEnsemble(nn.Module):
 
     def extra_repr(self) -> str:
         return f"members={len(self.members)}, n_a={self.n_a}, n_b={self.n_b}"
+
+
+def load_translation_model(
+    paths: Sequence[str | os.PathLike], robots: Mapping[str, str] | None = None
+) -> PairedAutoencoder | PairedAutoencoderEnsemble:
+    """One saved paired autoencoder, or the ensemble of several, checked against the robots they will translate.
+
+    Args:
+        paths: Model files saved by :meth:`PairedAutoencoder.save` (one or more).
+        robots: ``{"robot_a": teacher, "robot_b": student}`` robot names (``tbc.envs.REGISTRY[id].robot``); every
+            file that records its robots must match them (files from before layouts recorded robots pass).
+
+    Raises:
+        ValueError: If ``paths`` is empty or a model belongs to another robot pair (the message names the file).
+        FileNotFoundError: If a file is missing.
+
+    Example:
+        >>> import tempfile, pathlib, torch
+        >>> from tbc.models import PairedAutoencoder, load_translation_model
+        >>> m = PairedAutoencoder(4, 5, layout={"robot_a": "Fetch", "robot_b": "YumiConstrained"}, latent_dim=2)
+        >>> _ = m.fit_scalers(torch.randn(8, 4), torch.randn(8, 5))
+        >>> p = m.save(pathlib.Path(tempfile.mkdtemp()) / "m.pt")
+        >>> type(load_translation_model([p, p], {"robot_a": "Fetch", "robot_b": "YumiConstrained"})).__name__
+        'PairedAutoencoderEnsemble'
+    """
+    if isinstance(paths, (str, os.PathLike)):
+        raise TypeError(f"paths must be a sequence of model files, got the single path {paths!r}")
+    if not paths:
+        raise ValueError("paths must name at least one model file")
+    members = [PairedAutoencoder.load(Path(p)) for p in paths]
+    if robots is not None:
+        for path, member in zip(paths, members, strict=True):
+            if member.layout and "robot_a" in member.layout:
+                member.check_layout(robots, source=str(path))
+    return members[0] if len(members) == 1 else PairedAutoencoderEnsemble(members)
