@@ -125,7 +125,8 @@ def tbc_config(
     if isinstance(anneal_fraction, bool) or not isinstance(anneal_fraction, (int, float)) \
             or not 0 < anneal_fraction <= 1:
         raise ValueError(f"anneal_fraction must be in (0, 1], got {anneal_fraction!r}")
-    base = DDPGConfig.from_dict({"env_id": env_id, "total_frames": total_frames, **overrides})
+    base = DDPGConfig.from_dict({"env_id": env_id, "total_frames": total_frames, "pretrain_updates": pretrain_updates,
+                                 **overrides})  # (for the cycle length; a residual needs the pre-training)
     cycles = max(1, total_frames // (base.episodes_per_cycle * 50))
     bc_steps = max(1, int(anneal_fraction * cycles * base.updates_per_cycle))
     return DDPGConfig.from_dict({
