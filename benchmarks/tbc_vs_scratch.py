@@ -48,14 +48,18 @@ def _task_root(teacher: str, student: str, task: str) -> Path:
 def _translator(teacher: str, student: str, task: str, model_path, translation: dict):
     """The translator of the demos and the guided episodes: ``translation`` holds ``anchor``, ``hold``,
     ``squeeze_below``, ``teacher_task`` (the teacher's own task, default ``task``) and, where set, the press
-    options, ``feedforward``, ``gain``, ``retry``, ``sync_object`` and ``pusher_gap``."""
-    from tbc.models import PairedAutoencoder
+    options, ``feedforward``, ``gain``, ``retry``, ``sync_object`` and ``pusher_gap``. ``model_path`` is one
+    model file or a list of several (translated as their ensemble, :func:`tbc.models.load_translation_model`)."""
+    from tbc.envs import REGISTRY
+    from tbc.models import load_translation_model
     from tbc.pipeline import build_translator
 
     options = dict(translation)
     teacher_task = options.pop("teacher_task", None) or task
-    return build_translator(f"tbc/{teacher}{teacher_task}-v0", f"tbc/{student}{task}-v0",
-                            PairedAutoencoder.load(model_path), **options)
+    teacher_id, student_id = f"tbc/{teacher}{teacher_task}-v0", f"tbc/{student}{task}-v0"
+    paths = [model_path] if isinstance(model_path, (str, Path)) else list(model_path)
+    model = load_translation_model(paths, {"robot_a": REGISTRY[teacher_id].robot, "robot_b": REGISTRY[student_id].robot})
+    return build_translator(teacher_id, student_id, model, **options)
 
 
 def check_same_recipe(out: Path, cfg) -> None:
@@ -270,7 +274,7 @@ def _plot(curves: dict, dist: dict, path: Path) -> None:
     plt.close(fig)
 
 
-def make_demos(teacher: str, student: str, task: str, model_path: Path, attempts: int, seed: int, keep: str,
+def make_demos(teacher: str, student: str, task: str, model_path: str | list[str], attempts: int, seed: int, keep: str,
                name: str = "demos", translation: dict | None = None) -> None:
     import tbc
 
@@ -290,7 +294,7 @@ def make_demos(teacher: str, student: str, task: str, model_path: Path, attempts
     reward_last = td["next", "reward"].squeeze(-1)[ends]
     n_success = int((reward_last == 0).sum())
     (root / f"{name}.json").write_text(json.dumps({
-        "model": str(model_path), **translation, "teacher_task": translation["teacher_task"] or task, "keep": keep, "attempts": demos.attempts, "episodes": demos.episodes,
+        "model": str(model_path) if isinstance(model_path, (str, Path)) else [str(p) for p in model_path], **translation, "teacher_task": translation["teacher_task"] or task, "keep": keep, "attempts": demos.attempts, "episodes": demos.episodes,
         "successful_episodes": n_success, "student_steps": demos.student_steps, "seed": seed,
         "zero_shot_success": n_success / demos.attempts if keep != "success" else demos.success_rate}, indent=2))
     print(f"{task}: kept {demos.episodes} of {demos.attempts} translated episodes ({n_success} successful, "
@@ -302,7 +306,8 @@ def main() -> None:
     parser.add_argument("--teacher", default="Fetch")
     parser.add_argument("--student", default="YumiConstrained")
     parser.add_argument("--tasks", nargs="+", default=["Push"])
-    parser.add_argument("--model", type=Path, required=False)
+    parser.add_argument("--model", type=Path, nargs="+", required=False,
+                        help="shared-space model file(s); several are translated as their ensemble")
     parser.add_argument("--demo-attempts", type=int, default=200, help="translated episodes run for demos")
     parser.add_argument("--keep", default="moved", choices=["success", "moved", "all"],
                         help="which translated episodes become demos (see collect_translated_demos)")
@@ -347,8 +352,9 @@ def main() -> None:
     if bool(args.scratch_set) != (args.scratch_variant is not None):
         parser.error("--scratch-set and --scratch-variant go together (other scratch settings need their own folder)")
     if not args.merge_only:
-        if "tbc" in args.kinds and (args.model is None or not args.model.exists()):
-            parser.error(f"--model must name an existing shared-space model, got {args.model}")
+        if "tbc" in args.kinds and (not args.model or not all(p.exists() for p in args.model)):
+            parser.error(f"--model must name existing shared-space model files, got {args.model}")
+        model = str(args.model[0]) if args.model and len(args.model) == 1 else [str(p) for p in args.model or []]
         try:
             overrides = parse_overrides(args.set)
             scratch_overrides = parse_overrides(args.scratch_set)
@@ -376,11 +382,11 @@ def main() -> None:
         for task in args.tasks if "tbc" in args.kinds else []:
             if not args.demo_set.startswith("demos"):
                 parser.error(f"--demo-set must start with 'demos', got {args.demo_set!r}")
-            make_demos(args.teacher, args.student, task, args.model, args.demo_attempts, args.demo_seed, args.keep,
+            make_demos(args.teacher, args.student, task, model, args.demo_attempts, args.demo_seed, args.keep,
                        args.demo_set, translation)
         if args.demos_only:
             return
-        jobs = [(kind, seed, args.teacher, args.student, task, str(args.model), args.frames, args.scratch_frames, common,
+        jobs = [(kind, seed, args.teacher, args.student, task, model, args.frames, args.scratch_frames, common,
                  overrides, args.variant, args.demo_set, args.extend_from, args.stop_at, args.scratch_variant,
                  scratch_overrides, translation) for task in args.tasks for seed in args.seeds for kind in args.kinds]
         # SIGTERM must reach the workers too: SystemExit leaves the loop, which terminates them

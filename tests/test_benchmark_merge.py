@@ -190,3 +190,25 @@ def test_ensemble_members_ranked_from_restart_results(tmp_path, monkeypatch):
         rank_restarts(["b"], ["Push"])
     with pytest.raises(FileNotFoundError, match="no result file"):
         rank_restarts(["c"], ["Push"])
+
+
+def test_tbc_vs_scratch_translates_with_an_ensemble_of_models(tmp_path, monkeypatch):
+    import torch
+
+    from tbc.models import PairedAutoencoder, PairedAutoencoderEnsemble
+
+    monkeypatch.syspath_prepend(str(BENCH))
+    import tbc_vs_scratch
+
+    torch.manual_seed(0)
+    ae = PairedAutoencoder(28, 28, hidden=(8,), layout={"robot_a": "Fetch", "robot_b": "Fetch"})
+    ae.fit_scalers(torch.randn(64, 28), torch.randn(64, 28))
+    path = ae.save(tmp_path / "m.pt")
+    one = tbc_vs_scratch._translator("Fetch", "Fetch", "Push", str(path), {"anchor": False, "hold": False})
+    two = tbc_vs_scratch._translator("Fetch", "Fetch", "Push", [str(path), str(path)], {"anchor": False, "hold": False})
+    assert isinstance(two.cross_decode.model, PairedAutoencoderEnsemble)
+    a, b = one.run(5), two.run(5)  # two copies of one model translate as that model
+    assert torch.allclose(a.transitions["action"], b.transitions["action"], atol=1e-5)
+    with pytest.raises(ValueError, match="m.pt"):  # a model of another robot pair is refused by name
+        tbc_vs_scratch._translator("Fetch", "YumiConstrained", "Push", [str(path)], {"anchor": False, "hold": False})
+    sys.modules.pop("tbc_vs_scratch", None)
