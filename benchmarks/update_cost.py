@@ -15,7 +15,7 @@ for each ``--policy-delays`` value (TD3's delayed actor update; the update part 
 update it uses) and each ``--hiddens`` network size (both parts) with ``collector="single"``
 (collection and updates take turns on one core) and ``collector="multiasync"``
 (one worker process collects the next cycle while the learner updates: two cores); ``--recipes`` adds each
-named recipe of :mod:`tbc.training.recipes` on its own env (its networks, replay and Adam). Reported: minutes per
+named recipe of :mod:`tbc.recipes.scratch` on its own env (its networks, replay and Adam). Reported: minutes per
 100 k env steps (collection + updates, evaluation excluded) and the share of the learner's time spent
 waiting for data.
 
@@ -45,7 +45,7 @@ from _common import write_result  # noqa: E402
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
 import tbc  # noqa: E402
 from tbc.training.config import DDPGConfig  # noqa: E402
-from tbc.training.recipes import RECIPES, recipe  # noqa: E402
+from tbc.recipes.scratch import SCRATCH_RECIPES, scratch_config  # noqa: E402
 
 _DEFAULT_HIDDEN = DDPGConfig("tbc/FetchPush-v0").hidden
 
@@ -216,7 +216,7 @@ def _train_config(frames: int, collector: str, delay: int, hidden: tuple[int, ..
     if updates_per_cycle is not None:
         common["updates_per_cycle"] = updates_per_cycle
     if recipe_name is not None:
-        return recipe(recipe_name, **common)
+        return scratch_config(recipe_name, **common)
     return DDPGConfig("tbc/FetchPush-v0", fused_adam=fused_adam, hidden=hidden, **common)
 
 
@@ -288,8 +288,8 @@ def main() -> None:
                         help="torch threads of this (the learner's) process; collector workers keep one")
     parser.add_argument("--hiddens", nargs="+", type=_parse_hidden, default=None,
                         help="parts update and train: actor/critic hidden widths to time, e.g. 256,256,256 256,256")
-    parser.add_argument("--recipes", nargs="+", default=[], choices=sorted(RECIPES),
-                        help="part train: time these recipes of tbc.training.recipes (their env, networks, "
+    parser.add_argument("--recipes", nargs="+", default=[], choices=sorted(SCRATCH_RECIPES),
+                        help="part train: time these recipes of tbc.recipes.scratch (their env, networks, "
                              "replay and Adam), after FetchPush with each --hiddens size (none by default "
                              "when --recipes is given)")
     parser.add_argument("--batch-sizes", nargs="+", type=int, default=None,

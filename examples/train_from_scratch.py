@@ -3,7 +3,7 @@
 Usage: python examples/train_from_scratch.py --env tbc/FetchPush-v0 --frames 200000 --out runs/scratch_push
        [--seed 0] [--recipe fetch_push] [--set batch_size=512 updates_per_cycle=80]
 
-``--recipe`` starts from a measured preset of :mod:`tbc.training.recipes` (e.g. ``fetch_push``: goal-motion
+``--recipe`` starts from a measured preset of :mod:`tbc.recipes.scratch` (e.g. ``fetch_push``: goal-motion
 replay and 2 x 256 networks); ``--set`` overrides it. Without it the run uses the 2018 HER-baselines defaults.
 
 Writes TorchRL CSV logs, ``curve.json``/``curve.png`` and ``checkpoint.pt`` to ``--out``; re-running the
@@ -17,7 +17,7 @@ from pathlib import Path
 
 import tbc
 from tbc.cli import parse_overrides, success_level
-from tbc.training.recipes import RECIPES, Recipe
+from tbc.recipes.scratch import SCRATCH_RECIPES, ScratchRecipe
 
 
 def main(argv: list[str] | None = None):
@@ -32,8 +32,8 @@ def main(argv: list[str] | None = None):
     parser.add_argument("--checkpoint-every", type=int, default=20_000)
     parser.add_argument("--stop-at", type=success_level, default=None, metavar="SUCCESS",
                         help="stop after the first evaluation at or above SUCCESS (the run stays resumable)")
-    parser.add_argument("--recipe", default=None, choices=sorted(RECIPES),
-                        help="start from a measured preset (tbc.training.recipes); --set overrides it")
+    parser.add_argument("--recipe", default=None, choices=sorted(SCRATCH_RECIPES),
+                        help="start from a measured preset (tbc.recipes.scratch); --set overrides it")
     parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
                         help="other DDPGConfig fields, values as JSON (e.g. batch_size=512)")
     args = parser.parse_args(argv)
@@ -47,7 +47,7 @@ def main(argv: list[str] | None = None):
     if args.seed < 0:
         parser.error(f"--seed must be >= 0, got {args.seed}")
     try:
-        base = RECIPES[args.recipe] if args.recipe else Recipe("tbc/FetchPush-v0")
+        base = SCRATCH_RECIPES[args.recipe] if args.recipe else ScratchRecipe("tbc/FetchPush-v0")
         run = {"seed": args.seed, "total_frames": args.frames, "eval_every": args.eval_every,
                "eval_episodes": args.eval_episodes, "checkpoint_every": args.checkpoint_every}
         if args.env:

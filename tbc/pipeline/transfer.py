@@ -175,8 +175,12 @@ class Translator:
         return view
 
     @torch.no_grad()
-    def run(self, seed: int, spec: Any = None) -> TranslatedEpisode:
-        """One translated episode; the task spec is sampled from the student's distribution by ``seed``."""
+    def run(self, seed: int, spec: Any = None, observer: Any = None) -> TranslatedEpisode:
+        """One translated episode; the task spec is sampled from the student's distribution by ``seed``.
+
+        ``observer``, if given, is called with no arguments after every student step (e.g. to render both
+        scenes); it must not change either simulation.
+        """
         s_env, t_env = self.student_env, self.teacher_env
         if spec is None:
             u = s_env.unwrapped
@@ -254,6 +258,8 @@ class Translator:
             any_success = any_success or bool(info["is_success"])
             rows.append((s_obs, action, reward, next_obs, bool(s_term), bool(s_done)))
             s_obs, first = next_obs, False
+            if observer is not None:
+                observer()
         return TranslatedEpisode(bool(info["is_success"]), len(rows), _to_transitions(rows), closest, any_success,
                                  phases, retries)
 

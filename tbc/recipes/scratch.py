@@ -1,15 +1,15 @@
-"""Named DDPG + HER recipes: the settings that measured best on each task, as :class:`DDPGConfig` presets.
+"""Scratch recipes: the DDPG + HER settings that measured best on each task, as :class:`DDPGConfig` presets.
 
 A recipe is a small dict of :class:`~tbc.training.DDPGConfig` fields on top of the defaults (the 2018 HER
 baselines). Each entry states the figure it was chosen by and where it is recorded (``BENCHMARKS.md``,
-``benchmarks/results/*.json``); a recipe is only added with such a figure, and the defaults are left as
-they are, because the earlier results were measured with them.
+``benchmarks/results/*.json``); a recipe is only added with such a figure. The transfer recipes
+(:mod:`tbc.recipes.catalog`) name their scratch baselines from these.
 
 Example:
-    >>> from tbc.training.recipes import RECIPES, recipe
-    >>> sorted(RECIPES)
+    >>> from tbc.recipes.scratch import SCRATCH_RECIPES, scratch_config
+    >>> sorted(SCRATCH_RECIPES)
     ['fetch_pick_and_place', 'fetch_push', 'fetch_push_fast', 'her_baselines', 'yumi_push']
-    >>> cfg = recipe("fetch_push", seed=3, total_frames=200_000)
+    >>> cfg = scratch_config("fetch_push", seed=3, total_frames=200_000)
     >>> cfg.hidden, cfg.replay_priority, cfg.reward_threshold, cfg.seed
     ((256, 256), 'goal_motion', 0.03, 3)
 """
@@ -21,11 +21,11 @@ from typing import Any
 
 from tbc.training.config import DDPGConfig
 
-__all__ = ["RECIPES", "Recipe", "recipe"]
+__all__ = ["SCRATCH_RECIPES", "ScratchRecipe", "scratch_config"]
 
 
 @dataclass(frozen=True)
-class Recipe:
+class ScratchRecipe:
     """A named set of :class:`DDPGConfig` overrides with the env it was measured on.
 
     Args:
@@ -34,8 +34,8 @@ class Recipe:
         evidence: One line: the measured figure and the ``BENCHMARKS.md`` section that holds it.
 
     Example:
-        >>> from tbc.training.recipes import Recipe
-        >>> r = Recipe("tbc/FetchPush-v0", {"polyak": 0.8}, "an example, not measured")
+        >>> from tbc.recipes.scratch import ScratchRecipe
+        >>> r = ScratchRecipe("tbc/FetchPush-v0", {"polyak": 0.8}, "an example, not measured")
         >>> r.config(seed=1).polyak
         0.8
     """
@@ -53,19 +53,19 @@ class Recipe:
 _FETCH_PUSH: dict[str, Any] = {"replay_priority": "goal_motion", "hidden": (256, 256), "fused_adam": True,
                                "reward_threshold": 0.03}
 
-RECIPES: dict[str, Recipe] = {
-    "her_baselines": Recipe(
+SCRATCH_RECIPES: dict[str, ScratchRecipe] = {
+    "her_baselines": ScratchRecipe(
         "tbc/FetchPush-v0", {},
         "the defaults (2018 HER baselines, one worker); FetchPush median 0.13 at 200 k, seeds 0-2 "
         "(BENCHMARKS.md, 'DDPG + HER from scratch')"),
-    "fetch_push": Recipe(
+    "fetch_push": ScratchRecipe(
         "tbc/FetchPush-v0",
         _FETCH_PUSH,
         "FetchPush steps to 0.9 120 k / 140 k / 120 k (seeds 0-2) and 140 k / 200 k / 140 k (seeds 3-5) with the "
         "3 cm training radius (BENCHMARKS.md, 'FetchPush with a 3 cm training radius'), against 160 k / 160 k / "
         "not within 200 k and 200 k / not within 200 k / 180 k without it ('FetchPush with goal-motion replay "
         "and smaller networks')"),
-    "fetch_push_fast": Recipe(
+    "fetch_push_fast": ScratchRecipe(
         "tbc/FetchPush-v0",
         {**_FETCH_PUSH, "collector": "multiasync", "policy_delay": 2},
         "the fetch_push recipe with collection overlapped in a second process and TD3's delayed actor: FetchPush "
@@ -73,7 +73,7 @@ RECIPES: dict[str, Recipe] = {
         "against 6.06 for fetch_push, timed alone on a 2-vCPU Zen 5 VM, and 6.29 against 10.86 on a Zen 4 VM "
         "(BENCHMARKS.md, 'FetchPush with the 3 cm radius, overlapped collection and the delayed actor' and 'The fast "
         "setting with 32 updates per cycle'); faster per minute, slower per env step"),
-    "fetch_pick_and_place": Recipe(
+    "fetch_pick_and_place": ScratchRecipe(
         "tbc/FetchPickAndPlace-v0",
         {"replay_priority": "goal_motion", "hidden": (256, 256), "fused_adam": True,
          "random_eps": 0.08, "random_repeat": 5},
@@ -81,7 +81,7 @@ RECIPES: dict[str, Recipe] = {
         "within 600 k / not within 600 k for seeds 0-2 without held random actions (BENCHMARKS.md, "
         "'FetchPickAndPlace with each random action held for 5 steps'); the FetchPush recipe plus random "
         "actions held for 5 steps, which were slower on FetchPush"),
-    "yumi_push": Recipe(
+    "yumi_push": ScratchRecipe(
         "tbc/YumiConstrainedPush-v0", {"polyak": 0.8, "fused_adam": True, "reward_threshold": 0.03},
         "YumiConstrainedPush steps to 0.9 100 k / 90 k / 100 k on seeds 0-2 with the 3 cm training radius, "
         "against 120 k / 130 k / 120 k without it (BENCHMARKS.md, 'A tighter success radius for the training "
@@ -89,22 +89,22 @@ RECIPES: dict[str, Recipe] = {
 }
 
 
-def recipe(name: str, **overrides: Any) -> DDPGConfig:
+def scratch_config(name: str, **overrides: Any) -> DDPGConfig:
     """The :class:`DDPGConfig` of the recipe ``name``, with ``overrides`` (any ``DDPGConfig`` field) applied.
 
     Raises:
-        ValueError: ``name`` is not in :data:`RECIPES` (the message lists them), or an override is not a
+        ValueError: ``name`` is not in :data:`SCRATCH_RECIPES` (the message lists them), or an override is not a
             ``DDPGConfig`` field.
 
     Example:
-        >>> from tbc.training.recipes import recipe
-        >>> recipe("yumi_push").polyak
+        >>> from tbc.recipes.scratch import scratch_config
+        >>> scratch_config("yumi_push").polyak
         0.8
-        >>> recipe("fetch_pull")
+        >>> scratch_config("fetch_pull")
         Traceback (most recent call last):
         ...
-        ValueError: unknown recipe 'fetch_pull'; known: ['fetch_pick_and_place', 'fetch_push', 'fetch_push_fast', 'her_baselines', 'yumi_push']
+        ValueError: unknown scratch recipe 'fetch_pull'; known: ['fetch_pick_and_place', 'fetch_push', 'fetch_push_fast', 'her_baselines', 'yumi_push']
     """
-    if name not in RECIPES:
-        raise ValueError(f"unknown recipe {name!r}; known: {sorted(RECIPES)}")
-    return RECIPES[name].config(**overrides)
+    if name not in SCRATCH_RECIPES:
+        raise ValueError(f"unknown scratch recipe {name!r}; known: {sorted(SCRATCH_RECIPES)}")
+    return SCRATCH_RECIPES[name].config(**overrides)

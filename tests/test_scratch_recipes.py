@@ -3,7 +3,9 @@ from __future__ import annotations
 import pytest
 
 from tbc.training import DDPGConfig
-from tbc.training.recipes import RECIPES, Recipe, recipe
+from tbc.recipes.scratch import SCRATCH_RECIPES as RECIPES
+from tbc.recipes.scratch import ScratchRecipe as Recipe
+from tbc.recipes.scratch import scratch_config as recipe
 
 
 def test_every_recipe_builds_a_valid_config_and_states_its_evidence():
@@ -23,7 +25,7 @@ def test_overrides_win_and_are_validated():
     assert recipe("fetch_push", env_id="tbc/FetchPickAndPlace-v0").env_id == "tbc/FetchPickAndPlace-v0"
     with pytest.raises(ValueError, match="unknown DDPGConfig fields"):
         recipe("fetch_push", batchsize=3)
-    with pytest.raises(ValueError, match="unknown recipe 'nope'; known"):
+    with pytest.raises(ValueError, match="unknown scratch recipe .nope.; known"):
         recipe("nope")
 
 
