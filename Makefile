@@ -1,6 +1,6 @@
 # tbc: every target sets itself up on a fresh machine.
 #   make test   - create .venv if missing, install tbc[dev,docs] with pinned constraints, run pytest, build the docs
-#   make demo   - same set-up, then run the quick end-to-end TBC pipeline (Fetch -> YuMi, a few minutes)
+#   make demo   - same set-up, then Fetch teaches YuMi Pick & Place zero-shot (the recipe at 1/10 scale, minutes)
 #   make docs   - Sphinx HTML, warnings are errors
 #   make bench  - run the benchmarks (writes benchmarks/results/*.json)
 #   make lint   - ruff
@@ -36,7 +36,8 @@ test: setup
 	$(MAKE) --no-print-directory docs
 
 demo: setup
-	$(PY) examples/fetch_to_yumi.py --quick --out runs/demo
+	$(PY) examples/transfer.py --recipe fetch_to_yumiconstrained/pickandplace --scale 0.1 --until zero_shot \
+	  --workers 2 --out runs/demo
 
 docs: setup
 	rm -rf docs/_build docs/api/generated

@@ -1,19 +1,22 @@
-"""Translated Behavior Cloning: translated teacher demos -> DDPG + HER + BC on the student.
+"""Translated Behavior Cloning: translated teacher demos -> DDPG + HER + BC on the student, as a recipe says.
 
 Usage:
-    python examples/train_tbc.py --model runs/fetch_to_yumi/shared_space.pt --task Push \
-        --demos 100 --frames 150000 --out runs/tbc_push [--seed 0] [--set pretrain_updates=2000]
+    python examples/train_tbc.py --recipe fetch_to_yumiconstrained/push --model runs/push/shared_space/restart0.pt \
+        --out runs/tbc_push [--seed 0] [--frames 100000] [--set pretrain_updates=2000]
 
-Needs a shared-space model trained on a twin dataset of the two robots (``examples/train_shared_space.py``).
-The teacher runs its scripted policy on the target task, every state is cross-decoded, the student's
-tracking controller follows; the successful student episodes are the demos (saved as ``demos.pt``, their
-student env steps count against the budget). Writes ``demos.pt``, TorchRL CSV logs, ``curve.json``,
-``curve.png`` and ``checkpoint.pt`` to ``--out``; re-running the same command resumes.
+Needs a shared-space model trained on a twin dataset of the recipe's robots (``examples/train_shared_space.py``,
+or the ``shared_space/`` of an ``examples/transfer.py`` run). The teacher runs its scripted policy on the target
+task, every state is cross-decoded with the recipe's demo translation, the student's tracking controller follows;
+the successful student episodes of the recipe's demo attempts are the demos (``demos.pt``; every attempt's
+student env steps count against the budget). TBC then trains with the recipe's training stage (``--set``
+changes single fields). Writes ``demos.pt``, TorchRL CSV logs, ``curve.json``, ``curve.png`` and ``checkpoint.pt``
+to ``--out``; re-running the same command resumes (the demo collection too).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from pathlib import Path
 
 import tbc
@@ -21,62 +24,69 @@ from tbc.cli import parse_overrides, success_level
 
 
 def main(argv: list[str] | None = None):
+    from tbc.recipes import RECIPES, get_recipe
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--model", type=Path, required=True, help="shared-space model (.pt)")
-    parser.add_argument("--teacher", default="Fetch", help="teacher robot name")
-    parser.add_argument("--student", default="YumiConstrained", help="student robot name")
-    parser.add_argument("--task", default="Push", help="target task (Push, PushSphere, PickAndPlaceButton ...)")
-    parser.add_argument("--demos", type=int, default=100, help="successful translated episodes to keep")
-    parser.add_argument("--frames", type=int, default=150_000, help="online student env steps")
+    parser.add_argument("--model", type=Path, nargs="+", required=True,
+                        help="shared-space model (.pt), or several: translated as their ensemble")
+    parser.add_argument("--recipe", choices=sorted(RECIPES), default="fetch_to_yumiconstrained/push")
+    parser.add_argument("--task", default=None, help="target task (default: the recipe's)")
+    parser.add_argument("--demo-attempts", type=int, default=None,
+                        help="translated episodes run for demos (default: the recipe's)")
+    parser.add_argument("--frames", type=int, default=None, help="online student env steps (default: the recipe's)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=Path("runs/tbc"))
-    parser.add_argument("--eval-every", type=int, default=10_000)
-    parser.add_argument("--eval-episodes", type=int, default=100)
+    parser.add_argument("--eval-every", type=int, default=None)
+    parser.add_argument("--eval-episodes", type=int, default=None)
     parser.add_argument("--stop-at", type=success_level, default=None, metavar="SUCCESS",
-                        help="stop after the first evaluation at or above SUCCESS (the run stays resumable)")
+                        help="stop after the first evaluation at or above SUCCESS (default: the recipe's)")
     parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
-                        help="DDPGConfig fields or tbc_config arguments, values as JSON (e.g. demo_batch_size=128)")
+                        help="DDPGConfig fields or tbc_config arguments on top of the recipe's, values as JSON")
     args = parser.parse_args(argv)
-    if args.demos < 1 or args.frames < 1:
-        parser.error(f"--demos and --frames must be >= 1, got {args.demos} and {args.frames}")
-    if not args.model.exists():
-        parser.error(f"--model {args.model} does not exist; train one with examples/train_shared_space.py")
+    for name in ("demo_attempts", "frames", "eval_every", "eval_episodes"):
+        value = getattr(args, name)
+        if value is not None and value < 1:
+            parser.error(f"--{name.replace('_', '-')} must be >= 1, got {value}")
+    missing = [str(m) for m in args.model if not m.exists()]
+    if missing:
+        parser.error(f"--model {' '.join(missing)} does not exist; train one with examples/train_shared_space.py")
+    recipe = get_recipe(args.recipe)
+    t = recipe.training
     try:
-        overrides = parse_overrides(args.set)
-    except ValueError as err:
+        training = dataclasses.replace(
+            t, frames=args.frames or t.frames, eval_every=args.eval_every or t.eval_every,
+            eval_episodes=args.eval_episodes or t.eval_episodes, stop_at=args.stop_at or t.stop_at,
+            tbc={**t.tbc, **parse_overrides(args.set)})
+    except (TypeError, ValueError) as err:
         parser.error(str(err))
     tbc.limit_threads(1)
-    from tbc.envs import ENV_IDS, REGISTRY
-    from tbc.models import PairedAutoencoder
-    from tbc.pipeline import DemoSet, build_translator, generate_demos
-    from tbc.pipeline.tbc_training import tbc_config, train_tbc
+    from tbc.envs import ENV_IDS
+    from tbc.models import load_translation_model
+    from tbc.pipeline import DemoSet, train_tbc
+    from tbc.pipeline.resumable import collect_demos_resumable
 
-    teacher_id, student_id = f"tbc/{args.teacher}{args.task}-v0", f"tbc/{args.student}{args.task}-v0"
+    task = args.task or recipe.task
+    translation = recipe.demo_translation
+    teacher_id, student_id = translation.ids(recipe.teacher, recipe.student, task)
     for env_id in (teacher_id, student_id):
         if env_id not in ENV_IDS:
             parser.error(f"unknown env id {env_id!r}; valid: {list(ENV_IDS)}")
-    try:
-        cfg = tbc_config(student_id, total_frames=args.frames, seed=args.seed, eval_every=args.eval_every,
-                         eval_episodes=args.eval_episodes, checkpoint_every=args.eval_every, **overrides)
-    except (TypeError, ValueError) as err:
-        parser.error(str(err))
     try:  # a corrupt or foreign model file, or one of another robot pair, stops here
-        model = PairedAutoencoder.load(args.model)
-        if model.layout and "robot_a" in model.layout:
-            model.check_layout({"robot_a": REGISTRY[teacher_id].robot, "robot_b": REGISTRY[student_id].robot},
-                               source=str(args.model))
+        model = load_translation_model(args.model, {"robot_a": recipe.teacher, "robot_b": recipe.student})
     except (FileNotFoundError, ValueError) as err:
         parser.error(f"--model: {err}")
-    translator = build_translator(teacher_id, student_id, model)
+    translator = translation.build(recipe.teacher, recipe.student, task, model)
     args.out.mkdir(parents=True, exist_ok=True)
     demo_path = args.out / "demos.pt"
     if demo_path.exists():
         demos = DemoSet.load(demo_path)
     else:
-        demos = generate_demos(translator, args.demos, seed=3_000_000 + 10_000 * args.seed)
+        demos = collect_demos_resumable(translator, args.demo_attempts or recipe.demos.attempts, args.out / "demos",
+                                        seed=recipe.demos.seed, identity={"translation": translation.to_dict()})
         demos.save(demo_path)
     print(f"{demos.episodes} demos from {demos.attempts} translated episodes ({demos.student_steps} student steps)")
-    result = train_tbc(cfg, demos, args.out, translator=translator, stop_at_success=args.stop_at)
+    result = train_tbc(training.tbc_config(student_id, seed=args.seed), demos, args.out, translator=translator,
+                       stop_at_success=training.stop_at)
     print(f"final success {result.curve[-1][1]:.2f} after {result.frames + demos.student_steps} student steps "
           f"(demos included); curve in {args.out / 'curve.png'}")
     return result

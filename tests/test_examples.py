@@ -77,22 +77,42 @@ def test_train_from_scratch_bad_config(capsys):
     assert "unknown DDPGConfig fields" in capsys.readouterr().err
 
 
-def test_fetch_to_yumi_smoke_and_resume(tmp_path):
-    mod = _load("fetch_to_yumi")
-    summary = mod.main(["--preset", "smoke", "--out", str(tmp_path / "p")])
-    assert summary["ids"]["target_student"] == "tbc/YumiConstrainedPush-v0"
-    assert summary["demos"]["episodes"] >= 1 and summary["demos"]["student_steps"] >= 50
-    assert summary["tbc_curve"][0][0] == summary["demos"]["student_steps"]
-    assert (tmp_path / "p" / "comparison.png").exists()
-    again = mod.main(["--preset", "smoke", "--out", str(tmp_path / "p")])  # every stage resumes from disk
-    assert again["tbc_curve"] == summary["tbc_curve"] and again["zero_shot"] == summary["zero_shot"]
+def test_transfer_list_and_a_small_recipe_run_that_resumes(tmp_path, capsys):
+    import dataclasses
+
+    from tbc.recipes import TrainingStage, ZeroShotStage, get_recipe
+
+    mod = _load("transfer")
+    assert mod.main(["--list"]) == {}
+    assert "fetch_to_yumiconstrained/push" in capsys.readouterr().out
+    # the command at a small scale, through the zero-shot stage (what `make demo` runs, smaller)
+    out = tmp_path / "pnp"
+    summary = mod.main(["--recipe", "fetch_to_yumiconstrained/pickandplace", "--scale", "0.004", "--until",
+                        "shared_space", "--out", str(out)])
+    assert summary["twins"]["episodes"] == 20 and (out / "shared_space" / "restart0.pt").exists()
     import pytest
 
-    with pytest.raises(SystemExit):  # the folder's demos were translated without the object anchor
-        mod.main(["--preset", "smoke", "--anchor", "--out", str(tmp_path / "p")])
-    with pytest.raises(SystemExit):  # ... and with the thesis' tracker (no squeeze) by the Push teacher
-        mod.main(["--preset", "smoke", "--squeeze-below", "0.085", "--teacher-task", "PickAndPlace",
-                  "--out", str(tmp_path / "p")])
+    with pytest.raises(SystemExit):  # the folder holds a run at another scale
+        mod.main(["--recipe", "fetch_to_yumiconstrained/pickandplace", "--scale", "0.01", "--out", str(out)])
+    assert "another recipe or scale" in capsys.readouterr().err
+    # every stage, on a recipe made tiny (the library call the command makes)
+    from tbc.recipes import run_recipe
+
+    small = dataclasses.replace(
+        get_recipe("fetch_to_yumiconstrained/pickandplace").at_scale(0.004), zero_shot=ZeroShotStage(episodes=3),
+        training=TrainingStage(frames=200, eval_every=100, eval_episodes=2, seeds=(0,),
+                               tbc={"pretrain_updates": 3, "batch_size": 16, "updates_per_cycle": 2, "hidden": [16],
+                                    "episodes_per_cycle": 1, "demo_batch_size": 8},
+                               scratch={"batch_size": 16, "updates_per_cycle": 2, "hidden": [16],
+                                        "episodes_per_cycle": 1}))
+    res = run_recipe(small, tmp_path / "all", progress=False)
+    assert res["zero_shot"]["open-loop"]["episodes"] == 3 and res["demos"]["attempts"] == 5
+    assert set(res["training"]["curves"]) == {"tbc/seed0", "scratch/seed0"}
+    assert res["training"]["curves"]["tbc/seed0"][0][0] == res["demos"]["student_steps"]
+    for name in ("summary.json", "comparison.png", "translated_episode.png", "demos.pt"):
+        assert (tmp_path / "all" / name).stat().st_size > 100, name
+    again = run_recipe(small, tmp_path / "all", progress=False)  # every stage resumes from disk
+    assert again == json.loads(json.dumps(res))
 
 
 def test_shared_space_and_zero_shot_quick(tmp_path):
@@ -100,16 +120,22 @@ def test_shared_space_and_zero_shot_quick(tmp_path):
     assert (tmp_path / "ae.pt").exists() and res.model.layout["robot_b"] == "YumiConstrained"
     out = _load("zero_shot").main(["--quick", "--model", str(tmp_path / "ae.pt"), "--out", str(tmp_path / "zs.json")])
     assert out["episodes"] == 5 and 0.0 <= out["success"] <= out["success_any"] <= 1.0
+    assert out["protocol"] == "open-loop"
     assert json.loads((tmp_path / "zs.json").read_text()) == out
     # several models are translated as their ensemble: two copies of one model translate as that model
     twice = _load("zero_shot").main(["--quick", "--model", str(tmp_path / "ae.pt"), str(tmp_path / "ae.pt")])
     assert twice == out
-    fed = _load("zero_shot").main(["--quick", "--model", str(tmp_path / "ae.pt"), "--feedforward", "1",
-                                   "--feedforward-source", "teacher", "--gain", "0.3"])
+    fed = _load("zero_shot").main(["--quick", "--model", str(tmp_path / "ae.pt"), "--translation", "feedforward=1",
+                                   'feedforward_source="teacher"',
+                                   "gain=0.3"])
     assert fed["episodes"] == 5 and 0.0 <= fed["success"] <= fed["success_any"] <= 1.0
-    pushed = _load("zero_shot").main(["--quick", "--model", str(tmp_path / "ae.pt"), "--task", "Push", "--anchor",
-                                      "--hold", "--retry", "--pusher-gap", "0.18", "--sync-object"])
-    assert pushed["task"] == "Push" and 0.0 <= pushed["success"] <= pushed["success_any"] <= 1.0
+    pushed = _load("zero_shot").main(["--quick", "--model", str(tmp_path / "ae.pt"), "--recipe",
+                                      "fetch_to_yumiconstrained/push"])
+    assert pushed["task"] == "Push" and pushed["protocol"] == "coupled"
+    assert 0.0 <= pushed["success"] <= pushed["success_any"] <= 1.0
+    apart = _load("zero_shot").main(["--quick", "--model", str(tmp_path / "ae.pt"), "--recipe",
+                                     "fetch_to_yumiconstrained/push", "--protocol", "open-loop"])
+    assert apart["protocol"] == "open-loop"
 
 
 def test_train_tbc_smoke_and_bad_args(tmp_path, capsys):
@@ -118,7 +144,8 @@ def test_train_tbc_smoke_and_bad_args(tmp_path, capsys):
     model = tmp_path / "ae.pt"
     _load("train_shared_space").main(["--quick", "--out", str(model)])
     mod = _load("train_tbc")
-    args = ["--model", str(model), "--task", "PickAndPlace", "--demos", "1", "--frames", "200", "--out",
+    args = ["--model", str(model), "--recipe", "fetch_to_yumiconstrained/pickandplace", "--demo-attempts", "20",
+            "--frames", "200", "--out",
             str(tmp_path / "t"), "--eval-every", "100", "--eval-episodes", "2", "--set", "batch_size=16",
             "updates_per_cycle=2", "hidden=[16]", "episodes_per_cycle=1", "pretrain_updates=3", "demo_batch_size=8"]
     res = mod.main(args)
@@ -126,7 +153,7 @@ def test_train_tbc_smoke_and_bad_args(tmp_path, capsys):
     from tbc.pipeline import DemoSet
 
     saved = DemoSet.load(tmp_path / "t" / "demos.pt")
-    assert saved.episodes == 1 and res.curve[0][0] == saved.student_steps
+    assert saved.attempts == 20 and saved.student_steps == 1000 and res.curve[0][0] == saved.student_steps
     with pytest.raises(SystemExit):
         mod.main(["--model", str(tmp_path / "missing.pt")])
     assert "does not exist" in capsys.readouterr().err

@@ -189,8 +189,12 @@ def test_train_shared_space_usage_errors(capsys, tmp_path):
 def test_zero_shot_usage_errors(capsys, model_files, tmp_path):
     fetch = str(model_files["fetch_fetch"])
     _usage_error(capsys, "zero_shot", ["--model", fetch, "--episodes", "0"], r"--episodes must be >= 1")
-    _usage_error(capsys, "zero_shot", ["--model", fetch, "--gain", "-1"], r"--gain must be > 0")
+    _usage_error(capsys, "zero_shot", ["--model", fetch, "--translation", "gain=-1"],
+                 r"--translation: TranslationStage\.gain must be None or a positive number")
+    _usage_error(capsys, "zero_shot", ["--model", fetch, "--translation", "gian=1"],
+                 r"--translation: unknown translation options \['gian'\]")
     _usage_error(capsys, "zero_shot", ["--model", fetch, "--task", "Juggle"], r"unknown env id 'tbc/FetchJuggle-v0'")
+    _usage_error(capsys, "zero_shot", ["--model", fetch, "--recipe", "fetch_to_nobody/push"], r"invalid choice")
     _usage_error(capsys, "zero_shot", ["--model", str(tmp_path / "missing.pt")],
                  r"--model: .*missing\.pt: no such paired-autoencoder file")
     _usage_error(capsys, "zero_shot", ["--model", str(model_files["trunc"])], r"--model: .*trunc\.pt: cannot read")
@@ -199,8 +203,6 @@ def test_zero_shot_usage_errors(capsys, model_files, tmp_path):
                  r"fetch_fetch\.pt: layout mismatch: robot_b is 'Fetch' in the file, expected 'YumiConstrained'")
     _usage_error(capsys, "zero_shot", ["--model", str(model_files["plain"])],
                  r"plain\.pt maps 28 -> 28 features, the envs need 28 -> \d+")
-    _usage_error(capsys, "zero_shot", ["--model", fetch, "--student", "Hand", "--teacher", "Fetch"],
-                 r"--model: .*(layout mismatch|no tracking controller)")
     # an ensemble is checked member by member
     _usage_error(capsys, "zero_shot", ["--model", str(model_files["plain"]), fetch],
                  r"fetch_fetch\.pt: layout mismatch: robot_b is 'Fetch' in the file, expected 'YumiConstrained'")
@@ -220,9 +222,10 @@ def test_training_recipes_usage_errors(capsys, model_files, tmp_path):
                  r"anneal_fraction")
     _usage_error(capsys, "train_tbc", ["--model", model, "--out", str(out), "--set", "demo_batchsize=3"],
                  r"unknown DDPGConfig fields \['demo_batchsize'\]")
-    _usage_error(capsys, "fetch_to_yumi", ["--out", str(out), "--student", "Nope"], r"unknown env ids")
-    _usage_error(capsys, "fetch_to_yumi", ["--out", str(out), "--preset", "huge"], r"invalid choice: 'huge'")
-    _usage_error(capsys, "fetch_to_yumi", ["--out", str(out), "--squeeze-below", "0"], r"--squeeze-below must be > 0")
-    _usage_error(capsys, "fetch_to_yumi", ["--out", str(out), "--teacher-task", "Juggle"],
-                 r"unknown env ids \['tbc/FetchJuggle-v0'\]")
+    _usage_error(capsys, "transfer", ["--out", str(out), "--recipe", "nope/push"], r"invalid choice: 'nope/push'")
+    _usage_error(capsys, "transfer", ["--out", str(out), "--recipe", "fetch_to_yumiconstrained/push", "--scale", "2"],
+                 r"--scale must be in \(0, 1\]")
+    _usage_error(capsys, "transfer", ["--out", str(out)], r"--recipe is required")
+    _usage_error(capsys, "transfer", ["--out", str(out), "--recipe", "fetch_to_yumiconstrained/push", "--jobs", "0"],
+                 r"--jobs must be >= 1")
     assert not out.exists()

@@ -126,10 +126,10 @@ def _train_one(job: tuple) -> str:
     run = Path(out) / kind / f"seed{seed}"
     if kind == "tbc":
         train_tbc(recipe.training.tbc_config(recipe.target_id, seed=seed), DemoSet.load(Path(out) / "demos.pt"),
-                  run, progress=False)
+                  run, progress=False, stop_at_success=recipe.training.stop_at)
     else:
         train_ddpg(recipe.training.scratch_config(recipe.target_id, seed=seed, demo_steps=demo_steps), run,
-                   progress=False)
+                   progress=False, stop_at_success=recipe.training.stop_at)
     return str(run)
 
 

@@ -237,6 +237,23 @@ class TranslationStage:
 
         return build_translator(*self.ids(teacher, student, task), model, **self.options())
 
+    def updated(self, overrides: Mapping[str, Any]) -> TranslationStage:
+        """A copy with some fields changed (e.g. from ``--translation KEY=VALUE``), validated.
+
+        Raises:
+            ValueError: Naming the keys that are not fields of this stage, or a bad value.
+
+        Example:
+            >>> from tbc.recipes.stages import TranslationStage
+            >>> TranslationStage().updated({"anchor": True}).anchor
+            True
+        """
+        names = {f.name for f in dataclasses.fields(self)}
+        unknown = sorted(set(overrides) - names)
+        if unknown:
+            raise ValueError(f"unknown translation options {unknown}; known: {sorted(names)}")
+        return dataclasses.replace(self, **overrides)
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready fields (what a run folder records of its translation)."""
         d = dataclasses.asdict(self)
@@ -313,6 +330,8 @@ class TrainingStage:
         eval_every: Env steps between evaluations.
         eval_episodes: Evaluation episodes.
         seeds: Training seeds reported.
+        stop_at: Stop each run after its first evaluation at or above this success (``None``: train the whole
+            budget); steps to every lower level are unaffected.
 
     Example:
         >>> from tbc.recipes.stages import TrainingStage
@@ -328,8 +347,11 @@ class TrainingStage:
     eval_every: int = 10_000
     eval_episodes: int = 100
     seeds: tuple[int, ...] = (0, 1, 2)
+    stop_at: float | None = 0.9
 
     def __post_init__(self) -> None:
+        if self.stop_at is not None:
+            _share("TrainingStage", "stop_at", self.stop_at)
         object.__setattr__(self, "tbc", _freeze(self.tbc))
         object.__setattr__(self, "scratch", _freeze(self.scratch))
         object.__setattr__(self, "seeds", tuple(self.seeds))
