@@ -23,8 +23,7 @@ from pathlib import Path
 from _common import write_result
 
 _HERE = Path(__file__).resolve().parent
-sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
-sys.path.insert(0, str(_HERE.parent / "examples"))
+sys.path.append(str(_HERE.parent / "examples"))  # (kept in sys.path: spawned twin workers import _common too)
 
 RECIPE = "fetch_to_yumiconstrained/pickandplace"
 DEMO_ARGS = ["--recipe", RECIPE, "--scale", "0.1", "--until", "zero_shot", "--workers", "2"]  # as the Makefile

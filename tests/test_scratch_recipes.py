@@ -13,7 +13,7 @@ def test_every_recipe_builds_a_valid_config_and_states_its_evidence():
     for name, r in RECIPES.items():
         cfg = r.config()
         assert cfg.env_id == r.env_id, name
-        assert r.evidence and "BENCHMARKS.md" in r.evidence, name
+        assert r.evidence and "docs/lab.md" in r.evidence, name
         for key, value in r.settings.items():  # every setting is a real field and differs from the default
             assert getattr(cfg, key) == (tuple(value) if key == "hidden" else value), (name, key)
             assert getattr(defaults, key) != getattr(cfg, key), (name, key)

@@ -101,7 +101,7 @@ class YumiConstrainedTracker(_Tracker):
 
     A decoded state gives where the grippers are, not how hard they press: with a box squeezed between
     them, the decoded gap is the box's width, and commanding exactly that gap holds the box without force,
-    so it slips out on the way (most Fetch -> YuMi Pick & Place failures, ``BENCHMARKS.md``).
+    so it slips out on the way (most Fetch -> YuMi Pick & Place failures, ``docs/lab.md``).
     ``squeeze_below`` turns every decoded gap below it into the ``squeeze_gap`` command (the closing
     command of YuMi's own scripted grasp), so a decoded grasp becomes a firm one. It suits tasks that carry
     the object; on Push (grippers closed beside the object) it costs success, so it is off by default.

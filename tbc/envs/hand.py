@@ -374,7 +374,7 @@ class HandTipsRobot(HandRobot):
     touches the object when the hand pushes: while the scripted teacher pushes a box, the centroid stays
     about 1.8 cm behind and 2.4 cm above the leading fingertip, the grasp site 3.7 / 4.1 cm. A shared
     space trained on Hand twins seen this way transfers Push to YuMi better than one trained on the palm
-    features (see BENCHMARKS.md, *Hand -> YuMi from the fingertips*).
+    features (see docs/lab.md, *Hand -> YuMi from the fingertips*).
 
     The robot has its own name (``"HandTips"``) and env ids (``tbc/HandTips<Task>-v0``), so twin data and
     models record which layout they were made with, and a model trained on one refuses the other.

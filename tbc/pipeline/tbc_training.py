@@ -91,7 +91,7 @@ def tbc_config(
 ):
     """The :class:`~tbc.training.DDPGConfig` of a TBC run.
 
-    The defaults are those of the best measured run (``BENCHMARKS.md``, *TBC vs DDPG + HER from scratch*):
+    The defaults are those of the best measured run (``docs/lab.md``, *TBC vs DDPG + HER from scratch*):
     3 000 updates of plain behaviour cloning while the critic pre-trains, then a strong, unfiltered BC term
     (weight 10) that falls linearly to 0 over the first 40 % of the updates. A Q-filter with a young critic
     undoes the cloning (``benchmarks/bc_pretraining.py``); ``q_filter=True`` turns it on.

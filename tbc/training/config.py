@@ -103,7 +103,7 @@ class DDPGConfig:
             included) and the critic on all of them: TD3's delayed policy update (Fujimoto et al. 2018). An
             update without the actor costs about half of one with it (6.93 against 12.53 ms for the default
             networks here, ``benchmarks/results/update_cost_policy_delay.json``), so ``2`` trains 1.3x faster;
-            on FetchPush it also learned more slowly (``BENCHMARKS.md``). The BC schedule advances with the
+            on FetchPush it also learned more slowly (``docs/lab.md``). The BC schedule advances with the
             actor's updates. 1 (the default): every update trains both.
         fused_adam: Use ``torch.optim.Adam(fused=True)`` (one kernel per step over all parameters):
             1.2x faster updates measured on this CPU (``benchmarks/results/update_cost_update.json``), other
@@ -116,7 +116,7 @@ class DDPGConfig:
             keeps the env's own radius (``make_kwargs``, 0.05 by default). A radius below the evaluated one
             asks the policy to end nearer the goal than it is scored on: 0.03 took YumiConstrainedPush from
             scratch to 0.9 in 100 k / 90 k / 100 k steps against 120 k / 130 k / 120 k (seeds 0-2, polyak 0.8),
-            and did not speed TBC (``BENCHMARKS.md``). ``None`` (the default): the env's.
+            and did not speed TBC (``docs/lab.md``). ``None`` (the default): the env's.
         device: Learner device (networks, optimisers, replay storage, losses): ``"auto"`` (CUDA when
             available, else CPU), ``"cpu"``, ``"cuda"`` or ``"cuda:N"``. Collection always runs on CPU.
         collector: Collection backend of :func:`tbc.collectors.make_collector`: ``"single"`` (one env in
@@ -133,7 +133,7 @@ class DDPGConfig:
             ``benchmarks/results/collection_cost.json``). The envs' random streams differ from
             ``num_envs=1``, so runs are not bit-identical to it. Learning: the ``fetch_push`` recipe with 2 reached
             0.9 on FetchPush at 200 k / 200 k / 180 k steps (seeds 0-2; 160 k / 160 k / not within 200 k with 1;
-            ``BENCHMARKS.md``, *Several envs in one collector process*).
+            ``docs/lab.md``, *Several envs in one collector process*).
         ray_address: Ray cluster to join with ``collector="ray"`` (``"auto"`` on a cluster node,
             ``"ray://head:10001"`` for Ray Client); ``None`` starts a local Ray instance unless this
             process already called ``ray.init``.
