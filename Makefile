@@ -43,13 +43,17 @@ docs: setup
 	rm -rf docs/_build docs/api/generated
 	$(VENV)/bin/sphinx-build -W --keep-going -q -b html docs docs/_build/html
 
-# Step-rate and teacher benchmarks (minutes). Learning curves are longer: see BENCHMARKS.md for
-# benchmarks/scratch.py and its command lines.
+# What the results page (BENCHMARKS.md) shows that takes minutes: step rates, IK, DTW, twins, `make demo`;
+# then the page is written anew. The recipes' learning curves take hours: examples/transfer.py per recipe.
 bench: setup
 	$(PY) benchmarks/env_speed.py
 	$(PY) benchmarks/hand_speed.py
 	$(PY) benchmarks/yumi_speed.py
-	$(PY) benchmarks/teachers.py
+	$(PY) benchmarks/ik.py
+	$(PY) benchmarks/dtw_realign.py
+	$(PY) benchmarks/twins.py --pairs fetch_to_yumiconstrained handtips_to_yumiconstrained --episodes 5000 --workers 2
+	$(PY) benchmarks/quick_pipeline.py
+	$(PY) benchmarks/report.py
 
 lint: setup
 	$(VENV)/bin/ruff check tbc tests examples benchmarks

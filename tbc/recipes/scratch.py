@@ -32,6 +32,8 @@ class ScratchRecipe:
         env_id: Env the recipe was measured on (its default ``env_id``; another env may be given).
         settings: ``DDPGConfig`` fields that differ from the defaults.
         evidence: One line: the measured figure and the ``docs/lab.md`` section that holds it.
+        curves: Where its learning curves are: ``"<results file>:<curve label>"`` (the label without
+            ``/seed<k>``), read by the results page.
 
     Example:
         >>> from tbc.recipes.scratch import ScratchRecipe
@@ -43,6 +45,7 @@ class ScratchRecipe:
     env_id: str
     settings: dict[str, Any] = field(default_factory=dict)
     evidence: str = ""
+    curves: str = ""
 
     def config(self, **overrides: Any) -> DDPGConfig:
         """The :class:`DDPGConfig` of this recipe, with ``overrides`` applied last (validated)."""
@@ -57,14 +60,16 @@ SCRATCH_RECIPES: dict[str, ScratchRecipe] = {
     "her_baselines": ScratchRecipe(
         "tbc/FetchPush-v0", {},
         "the defaults (2018 HER baselines, one worker); FetchPush median 0.13 at 200 k, seeds 0-2 "
-        "(docs/lab.md, 'DDPG + HER from scratch')"),
+        "(docs/lab.md, 'DDPG + HER from scratch')",
+        curves="scratch.json:scratch/tbc/FetchPush-v0"),
     "fetch_push": ScratchRecipe(
         "tbc/FetchPush-v0",
         _FETCH_PUSH,
         "FetchPush steps to 0.9 120 k / 140 k / 120 k (seeds 0-2) and 140 k / 200 k / 140 k (seeds 3-5) with the "
         "3 cm training radius (docs/lab.md, 'FetchPush with a 3 cm training radius'), against 160 k / 160 k / "
         "not within 200 k and 200 k / not within 200 k / 180 k without it ('FetchPush with goal-motion replay "
-        "and smaller networks')"),
+        "and smaller networks')",
+        curves="scratch.json:scratch_motion_h2x256_thr03/tbc/FetchPush-v0"),
     "fetch_push_fast": ScratchRecipe(
         "tbc/FetchPush-v0",
         {**_FETCH_PUSH, "collector": "multiasync", "policy_delay": 2},
@@ -72,7 +77,8 @@ SCRATCH_RECIPES: dict[str, ScratchRecipe] = {
         "steps to 0.9 160 k / 120 k / 160 k (seeds 0-2) and 160 k / 160 k / 200 k (seeds 3-5); 4.01 min / 100 k (3.72-4.31) "
         "against 6.06 for fetch_push, timed alone on a 2-vCPU Zen 5 VM, and 6.29 against 10.86 on a Zen 4 VM "
         "(docs/lab.md, 'FetchPush with the 3 cm radius, overlapped collection and the delayed actor' and 'The fast "
-        "setting with 32 updates per cycle'); faster per minute, slower per env step"),
+        "setting with 32 updates per cycle'); faster per minute, slower per env step",
+        curves="scratch.json:scratch_motion_h2x256_thr03_delay2_async/tbc/FetchPush-v0"),
     "fetch_pick_and_place": ScratchRecipe(
         "tbc/FetchPickAndPlace-v0",
         {"replay_priority": "goal_motion", "hidden": (256, 256), "fused_adam": True,
@@ -80,12 +86,14 @@ SCRATCH_RECIPES: dict[str, ScratchRecipe] = {
         "FetchPickAndPlace steps to 0.9: 380 k / 400 k / 460 k / 500 k / 420 k on seeds 0-4, against 520 k / not "
         "within 600 k / not within 600 k for seeds 0-2 without held random actions (docs/lab.md, "
         "'FetchPickAndPlace with each random action held for 5 steps'); the FetchPush recipe plus random "
-        "actions held for 5 steps, which were slower on FetchPush"),
+        "actions held for 5 steps, which were slower on FetchPush",
+        curves="scratch.json:scratch_motion_h2x256_rep5/tbc/FetchPickAndPlace-v0"),
     "yumi_push": ScratchRecipe(
         "tbc/YumiConstrainedPush-v0", {"polyak": 0.8, "fused_adam": True, "reward_threshold": 0.03},
         "YumiConstrainedPush steps to 0.9 100 k / 90 k / 100 k on seeds 0-2 with the 3 cm training radius, "
         "against 120 k / 130 k / 120 k without it (docs/lab.md, 'A tighter success radius for the training "
-        "reward'); polyak 0.8 from 'Faster target networks'; goal-motion replay was slower there (150 k)"),
+        "reward'); polyak 0.8 from 'Faster target networks'; goal-motion replay was slower there (150 k)",
+        curves="tbc.json:scratch_pol80_thr03/tbc/YumiConstrainedPush-v0"),
 }
 
 
