@@ -170,9 +170,10 @@ class TranslationStage:
 
     Args:
         teacher_task: The teacher's own task for the target task (``None``: the target task itself).
-        gain, anchor, hold, squeeze_below, parked_at_start, press_dwell, press_lift, blocked_phases,
-        feedforward, feedforward_source, retry, pusher_gap, sync_object: see
-            :func:`tbc.pipeline.build_translator` and :class:`tbc.pipeline.Translator`.
+        gain: Tracking gain (``None``: the tracker's). The other fields (``anchor``, ``hold``, ``squeeze_below``,
+            ``parked_at_start``, ``press_dwell``, ``press_lift``, ``blocked_phases``, ``feedforward``,
+            ``feedforward_source``, ``retry``, ``pusher_gap``, ``sync_object``) are the options of
+            :func:`tbc.pipeline.build_translator` and :class:`tbc.pipeline.Translator` of the same names.
 
     Example:
         >>> from tbc.recipes.stages import TranslationStage
