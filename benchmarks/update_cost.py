@@ -44,8 +44,8 @@ from _common import write_result  # noqa: E402
 
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
 import tbc  # noqa: E402
-from tbc.training.config import DDPGConfig  # noqa: E402
 from tbc.recipes.scratch import SCRATCH_RECIPES, scratch_config  # noqa: E402
+from tbc.training.config import DDPGConfig  # noqa: E402
 
 _DEFAULT_HIDDEN = DDPGConfig("tbc/FetchPush-v0").hidden
 

@@ -2,10 +2,10 @@ from __future__ import annotations
 
 import pytest
 
-from tbc.training import DDPGConfig
 from tbc.recipes.scratch import SCRATCH_RECIPES as RECIPES
 from tbc.recipes.scratch import ScratchRecipe as Recipe
 from tbc.recipes.scratch import scratch_config as recipe
+from tbc.training import DDPGConfig
 
 
 def test_every_recipe_builds_a_valid_config_and_states_its_evidence():

@@ -260,38 +260,6 @@ def test_bc_pretraining_clones_the_demos(tmp_path):
         DDPGConfig.from_dict({**cfg, "pretrain_actor": "bcq"})
 
 
-def test_residual_policy_keeps_the_cloned_base_and_trains_the_correction(tmp_path):
-    from tbc.pipeline import make_demo_buffer
-    from tbc.training import load_policy
-
-    demos = _scripted_demo()
-    td = demos.transitions.select("observation", "desired_goal").clone()
-    untrained = demos.transitions["action"].pow(2).sum(-1).mean().item()
-    cfg = {**TINY, "total_frames": 50, "checkpoint_every": 0, "demo_batch_size": 16, "pretrain_updates": 300,
-           "pretrain_actor": "bc", "eval_every": 1000, "eval_episodes": 1, "actor_lr": 3e-3, "residual_scale": 0.3,
-           "bc_coef": 0.0}
-    res = train_ddpg(cfg, tmp_path / "res", demo_buffer=make_demo_buffer(demos, batch_size=16), progress=False)
-    net = res.actor.module
-    with torch.no_grad():
-        x = torch.cat([net.obs_normalizer(td["observation"]), net.goal_normalizer(td["desired_goal"])], -1)
-        base = torch.tanh(net.mlp(x))
-        full = res.actor(td.clone())["action"]
-    assert (base - demos.transitions["action"]).pow(2).sum(-1).mean().item() < 0.25 * untrained  # the base cloned
-    assert net.residual[-1].weight.abs().sum() > 0  # the online updates moved the correction ...
-    assert (full - base).abs().max() <= 0.3 + 1e-6  # ... which stays within its bound
-    # ... and only it: the same run without online updates has the same base
-    cfg0 = {**cfg, "total_frames": 1, "episodes_per_cycle": 1}
-    res0 = train_ddpg(cfg0, tmp_path / "res0", demo_buffer=make_demo_buffer(demos, batch_size=16), progress=False)
-    for a, b in zip(res0.actor.module.mlp.parameters(), net.mlp.parameters(), strict=True):
-        assert torch.equal(a, b)
-    reloaded = load_policy(tmp_path / "res")
-    assert torch.equal(reloaded(td.clone())["action"], full)
-    with pytest.raises(ValueError, match="residual_scale"):
-        DDPGConfig.from_dict({**cfg, "pretrain_updates": 0})
-    with pytest.raises(ValueError, match="residual_scale"):
-        DDPGConfig.from_dict({**cfg, "residual_scale": -0.1})
-
-
 def test_tbc_levers_demos_pretrain_guide(tmp_path):
     from tbc.models import PairedAutoencoder
     from tbc.pipeline import build_translator, make_demo_buffer

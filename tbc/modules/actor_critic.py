@@ -12,7 +12,6 @@ normaliser, plus an exploration policy (:class:`GaussianEpsilonRandomModule` aft
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -64,25 +63,12 @@ def _mlp(
 class GoalConditionedActorNet(nn.Module):
     """Deterministic policy ``a = tanh(MLP([norm_o(obs), norm_g(goal)]))`` in ``[-1, 1]``.
 
-    With ``residual_scale > 0`` the policy is a base policy plus a bounded correction (residual policy
-    learning, Silver et al. 2018; Johannink et al. 2019)::
-
-        a = clamp(tanh(MLP(x)) + residual_scale * tanh(MLP_res(x)), -1, 1)
-
-    ``MLP_res`` starts with a zero last layer, so the policy starts as the base; a trainer that clones
-    demonstrations into the base (``mlp``) and then trains only the residual (``residual``, see
-    :meth:`residual_parameters`) keeps the cloned behaviour within ``residual_scale`` of every action.
-
     Args:
         obs_normalizer: Normaliser of the observation (shared with the critic).
         goal_normalizer: Normaliser of the desired goal (shared with the critic).
         action_dim: Size of the action.
         hidden: Widths of the hidden layers. Defaults to ``(256, 256, 256)``.
         activation: Hidden activation class. Defaults to :class:`torch.nn.ReLU`.
-        residual_scale: Bound of the residual correction per action component; 0 (default): no residual.
-
-    Raises:
-        ValueError: If ``residual_scale`` is negative or not finite.
 
     Example:
         >>> import torch
@@ -92,12 +78,6 @@ class GoalConditionedActorNet(nn.Module):
         >>> a = net(torch.randn(7, 5), torch.randn(7, 3))
         >>> a.shape, bool(a.abs().max() <= 1)
         (torch.Size([7, 4]), True)
-        >>> res = GoalConditionedActorNet(RunningNormalizer(5), RunningNormalizer(3), 4, hidden=(16,), residual_scale=0.3)
-        >>> x, g = torch.randn(7, 5), torch.randn(7, 3)
-        >>> bool(torch.equal(res(x, g), torch.tanh(res.mlp(torch.cat([res.obs_normalizer(x), res.goal_normalizer(g)], -1)))))
-        True
-        >>> len(res.residual_parameters())
-        4
     """
 
     def __init__(
@@ -107,33 +87,17 @@ class GoalConditionedActorNet(nn.Module):
         action_dim: int,
         hidden: Sequence[int] = (256, 256, 256),
         activation: type[nn.Module] = nn.ReLU,
-        residual_scale: float = 0.0,
     ) -> None:
         super().__init__()
         _check_dim("action_dim", action_dim)
-        if isinstance(residual_scale, bool) or not isinstance(residual_scale, (int, float)) \
-                or not math.isfinite(residual_scale) or residual_scale < 0:
-            raise ValueError(f"residual_scale must be a finite number >= 0, got {residual_scale!r}")
         self.obs_normalizer = obs_normalizer
         self.goal_normalizer = goal_normalizer
         in_dim = obs_normalizer.num_features + goal_normalizer.num_features
         self.mlp = _mlp(in_dim, action_dim, hidden, activation)
-        self.residual_scale = float(residual_scale)
-        self.residual = _mlp(in_dim, action_dim, hidden, activation) if residual_scale > 0 else None
-        if self.residual is not None:  # the correction starts at zero: the policy starts as the base
-            nn.init.zeros_(self.residual[-1].weight)
-            nn.init.zeros_(self.residual[-1].bias)
-
-    def residual_parameters(self) -> list[nn.Parameter]:
-        """The residual network's parameters (empty without a residual)."""
-        return [] if self.residual is None else list(self.residual.parameters())
 
     def forward(self, observation: torch.Tensor, desired_goal: torch.Tensor) -> torch.Tensor:
         x = torch.cat([self.obs_normalizer(observation), self.goal_normalizer(desired_goal)], dim=-1)
-        action = torch.tanh(self.mlp(x))
-        if self.residual is None:
-            return action
-        return (action + self.residual_scale * torch.tanh(self.residual(x))).clamp(-1.0, 1.0)
+        return torch.tanh(self.mlp(x))
 
 
 class GoalConditionedCriticNet(nn.Module):
@@ -379,7 +343,6 @@ def make_ddpg_actor_critic(
     noise_sigma: float = 0.2,
     random_eps: float = 0.3,
     random_repeat: int = 1,
-    residual_scale: float = 0.0,
     obs_key: NestedKey = "observation",
     goal_key: NestedKey = "desired_goal",
     action_key: NestedKey = "action",
@@ -406,8 +369,6 @@ def make_ddpg_actor_critic(
         random_eps: Probability of a uniform random action during exploration. Defaults to 0.3.
         random_repeat: Steps each random action is held (:class:`GaussianEpsilonRandomModule`'s
             ``repeat``). Defaults to 1.
-        residual_scale: A residual correction of at most this size on top of the actor's base network
-            (:class:`GoalConditionedActorNet`); 0 (default): none.
         obs_key: Observation key. Defaults to ``"observation"``.
         goal_key: Desired-goal key. Defaults to ``"desired_goal"``.
         action_key: Action key. Defaults to ``"action"``.
@@ -437,7 +398,7 @@ def make_ddpg_actor_critic(
         _check_dim(name, value)
     obs_norm = RunningNormalizer(obs_dim, clip=norm_clip, eps=norm_eps)
     goal_norm = RunningNormalizer(goal_dim, clip=norm_clip, eps=norm_eps)
-    actor_net = GoalConditionedActorNet(obs_norm, goal_norm, action_dim, hidden, activation, residual_scale)
+    actor_net = GoalConditionedActorNet(obs_norm, goal_norm, action_dim, hidden, activation)
     critic_net = GoalConditionedCriticNet(
         obs_norm, goal_norm, action_dim, hidden if critic_hidden is None else critic_hidden, activation,
         layer_norm=critic_layer_norm, num_heads=num_critics,

@@ -77,11 +77,6 @@ class DDPGConfig:
         anchor_coef: Weight (relative to the BC weight of the moment) of an anchor to the policy as it
             was after pre-training, ``|pi(s) - pi_ref(s)|^2`` on every batch row
             (:class:`~tbc.objectives.DDPGBCLoss`); 0: off.
-        residual_scale: Residual policy learning on the cloned policy: the actor is a base network plus a
-            correction bounded by this value per action component
-            (:class:`~tbc.modules.GoalConditionedActorNet`); pre-training trains the base only, the online
-            updates the correction only, so the cloned behaviour stays within ``residual_scale`` of every
-            action. Needs ``pretrain_updates > 0``. 0 (default): off, one network trained throughout.
         guide_cycles: For this many first cycles, one extra episode per cycle is driven by the translated
             teacher (``guide`` argument of :func:`~tbc.training.train_ddpg`); its steps count as frames.
         n_steps: Length of the HER-relabelled returns of the agent buffer's samples (1: one-step TD, as
@@ -184,7 +179,6 @@ class DDPGConfig:
     pretrain_updates: int = 0
     pretrain_actor: str = "ddpg_bc"
     anchor_coef: float = 0.0
-    residual_scale: float = 0.0
     actor_frozen_frames: int = 0
     normalizer_frozen_frames: int = 0
     guide_cycles: int = 0
@@ -274,12 +268,6 @@ class DDPGConfig:
             raise ValueError(f"DDPGConfig.gamma must be in [0, 1), got {self.gamma!r}")
         if self.batch_size > self.buffer_size:
             raise ValueError(f"DDPGConfig.batch_size ({self.batch_size}) must not exceed buffer_size ({self.buffer_size})")
-        if isinstance(self.residual_scale, bool) or not isinstance(self.residual_scale, (int, float)) \
-                or not math.isfinite(self.residual_scale) or self.residual_scale < 0:
-            raise ValueError(f"DDPGConfig.residual_scale must be a finite number >= 0, got {self.residual_scale!r}")
-        if self.residual_scale > 0 and not self.pretrain_updates:
-            raise ValueError(f"DDPGConfig.residual_scale={self.residual_scale!r} corrects a pre-trained policy: it needs "
-                             "pretrain_updates > 0 (and demos)")
         if self.pretrain_actor not in ("ddpg_bc", "bc"):
             raise ValueError(f"DDPGConfig.pretrain_actor must be 'ddpg_bc' or 'bc', got {self.pretrain_actor!r}")
         if self.n_steps_frames and self.n_steps == 1:

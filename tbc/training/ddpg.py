@@ -108,7 +108,7 @@ def _build(cfg: DDPGConfig, env, device: torch.device | None = None):
     ac = make_ddpg_actor_critic(obs_dim, goal_dim, act_dim, hidden=cfg.hidden,
                                 critic_layer_norm=cfg.critic_layer_norm, num_critics=cfg.num_critics,
                                 noise_sigma=cfg.noise_sigma, random_eps=cfg.random_eps,
-                                random_repeat=cfg.random_repeat, residual_scale=cfg.residual_scale)
+                                random_repeat=cfg.random_repeat)
     device = torch.device("cpu") if device is None else device
     ac.actor.to(device)  # the learner's networks (and their shared normalisers) live on the learner device
     ac.critic.to(device)
@@ -123,20 +123,10 @@ def _build(cfg: DDPGConfig, env, device: torch.device | None = None):
                       bc_coef=schedule, q_filter=cfg.q_filter, anchor_coef=cfg.anchor_coef)
     updater = SoftUpdate(loss, eps=cfg.polyak)
     fused = {"fused": True} if cfg.fused_adam else {}
-    # with a residual, the online updates train the correction only (the pre-training its own optimiser, the base)
-    optim_actor = torch.optim.Adam(_actor_params(loss, residual=cfg.residual_scale > 0), lr=cfg.actor_lr, **fused)
+    optim_actor = torch.optim.Adam(loss.actor_network_params.values(True, True), lr=cfg.actor_lr, **fused)
     optim_critic = torch.optim.Adam(loss.value_network_params.values(True, True), lr=cfg.critic_lr, **fused)
     return ac, buffer, loss, updater, optim_actor, optim_critic
 
-
-def _actor_params(loss, *, residual: bool) -> list[torch.Tensor]:
-    """The actor's entries an optimiser steps: all of them, or with ``residual`` only the residual network's
-    (see :class:`~tbc.modules.GoalConditionedActorNet`); ``not residual`` on a residual actor: its base."""
-    items = loss.actor_network_params.items(True, True)
-    net = loss.actor_network.module
-    if getattr(net, "residual", None) is None:
-        return [value for _, value in items]
-    return [value for key, value in items if ("residual" in key) == residual]
 
 
 def train_ddpg(
@@ -267,8 +257,7 @@ def train_ddpg(
 
     if not resumed and cfg.pretrain_updates:  # a checkpoint (even one at frame 0, stop_at_success) is pre-trained
         ac.update_normalizers(demo_buffer[:])  # statistics of the demonstrated states
-        optim_pre = optim_actor if not cfg.residual_scale else torch.optim.Adam(  # the base, not the residual
-            _actor_params(loss, residual=False), lr=cfg.actor_lr, **({"fused": True} if cfg.fused_adam else {}))
+        optim_pre = optim_actor
         for k in range(cfg.pretrain_updates):  # "bc" pretrains on full batches, "ddpg_bc" on demo batches
             with warnings.catch_warnings():  # a sample size other than the buffer's is intended here
                 warnings.filterwarnings("ignore", message="Got conflicting batch_sizes")
