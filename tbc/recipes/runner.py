@@ -15,6 +15,7 @@ Layout of ``out``::
     translated_episode.png           teacher beside student, one held-out translated episode
     tbc/seed<k>/, scratch/seed<k>/   the trainings (resume from their checkpoints)
     summary.json, comparison.png     the figures of the run
+    timings.json                     wall seconds per stage, added up over resumed invocations
 
 Example:
     >>> import tempfile
@@ -163,6 +164,24 @@ def _run_jobs(fn: Callable[[tuple], str], jobs: list[tuple], processes: int, pro
     ex.shutdown(wait=True)
 
 
+class _StageClock:
+    """Wall seconds per stage, added up over the invocations of a run (``timings.json``; a resumed stage adds
+    the time of its remaining work)."""
+
+    def __init__(self, out: Path) -> None:
+        import time
+
+        self.path, self._time = out / "timings.json", time.perf_counter
+        self.seconds: dict[str, float] = json.loads(self.path.read_text()) if self.path.exists() else {}
+        self.t0 = self._time()
+
+    def done(self, stage: str) -> None:
+        now = self._time()
+        self.seconds[stage] = round(self.seconds.get(stage, 0.0) + now - self.t0, 1)
+        self.t0 = now
+        atomic_write_text(json.dumps(self.seconds, indent=2), self.path)
+
+
 def _steps_to(curve: list[list[float]], level: float) -> float | None:
     return next((x for x, y in curve if y >= level), None)
 
@@ -275,14 +294,17 @@ def run_recipe(recipe: Recipe, out: str | os.PathLike, *, scale: float = 1.0, se
     from tbc.pipeline.resumable import collect_demos_resumable, evaluate_translation
 
     stop = STAGES.index(until)
+    clock = _StageClock(out)
     summary: dict[str, Any] = {"recipe": recipe.name, "scale": scale, "seeds": list(seeds)}
     twins = generate_twins(scaled.twins.config(recipe.teacher, recipe.student, workers=workers), out / "twins",
                            progress=progress)
     summary["twins"] = {"episodes": len(twins), "rejection_rate": twins.meta["rejection_rate"]}
+    clock.done("twins")
     if stop >= 1:
         sel = _shared_space(scaled, twins, out, progress)
         summary["shared_space"] = sel
         model = _models(scaled, [out / "shared_space" / m for m in sel["models"]])
+        clock.done("shared_space")
     if stop >= 2:
         summary["zero_shot"] = {}
         for protocol, translation in scaled.protocols().items():
@@ -293,6 +315,7 @@ def run_recipe(recipe: Recipe, out: str | os.PathLike, *, scale: float = 1.0, se
             summary["zero_shot"][protocol] = {k: v for k, v in res.items() if k != "rows"}
             if picture and protocol == scaled.translation.protocol and not (out / "translated_episode.png").exists():
                 _side_by_side(tr, scaled.zero_shot.seed, out / "translated_episode.png")
+        clock.done("zero_shot")
     if stop >= 3:
         demo_path = out / "demos.pt"
         from tbc.pipeline import DemoSet
@@ -307,10 +330,12 @@ def run_recipe(recipe: Recipe, out: str | os.PathLike, *, scale: float = 1.0, se
             demos.save(demo_path)
         summary["demos"] = {"episodes": demos.episodes, "attempts": demos.attempts,
                             "student_steps": demos.student_steps}
+        clock.done("demos")
     if stop >= 4:
         jobs_list = [(kind, scaled, seed, str(out), demos.student_steps) for seed in seeds for kind in ("tbc", "scratch")]
         _run_jobs(_train_one, jobs_list, jobs, progress)
         summary["training"] = _training_summary(scaled, out, seeds)
         _plot(summary["training"]["curves"], out / "comparison.png", f"{recipe.name}: TBC vs scratch")
+        clock.done("training")
     atomic_write_text(json.dumps(summary, indent=2), out / "summary.json")
     return summary
