@@ -1,13 +1,15 @@
 """Train the shared feature space (paired autoencoders + DTW cycles) on a twin dataset.
 
 Usage:
-    python examples/train_shared_space.py --twins runs/twins --out runs/shared_space.pt [--cycles 12 --epochs 80]
+    python examples/train_shared_space.py --twins runs/twins --out runs/shared_space.pt [--recipe NAME | --thesis]
     python examples/train_shared_space.py --quick --out runs/shared_space_quick.pt   # makes a small dataset first
 
 Writes the model (atomically, with scalers and both robots' layouts) and ``<out>.history.json`` (losses and
-validation scores per cycle). The config (``--cycles``, ``--epochs``, ``--lr``, ``--set KEY=VALUE`` for any
-other :class:`~tbc.models.SharedSpaceConfig` field) is validated before anything runs; ``<out>.ckpt`` holds a
-per-cycle checkpoint, so re-running the same command after a crash resumes.
+validation scores per cycle). The config — :class:`~tbc.models.SharedSpaceConfig`'s defaults (the best measured
+schedule), a recipe's settings (``--recipe``, restart 0 of its shared-space stage) or the 2019 schedule
+(``--thesis``), then ``--cycles``, ``--epochs``, ``--lr``, ``--set KEY=VALUE`` for any other field — is validated
+before anything runs; ``<out>.ckpt`` holds a per-cycle checkpoint, so re-running the same command after a crash
+resumes.
 """
 
 from __future__ import annotations
@@ -23,9 +25,11 @@ def main(argv: list[str] | None = None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--twins", type=Path, default=None, help="twin dataset folder (examples/collect_twins.py)")
     parser.add_argument("--out", type=Path, default=Path("runs/shared_space.pt"))
-    parser.add_argument("--cycles", type=int, default=12)
-    parser.add_argument("--epochs", type=int, default=80)
-    parser.add_argument("--lr", type=float, default=1e-4)
+    parser.add_argument("--recipe", default=None, help="start from this recipe's shared-space settings (tbc.recipes)")
+    parser.add_argument("--thesis", action="store_true", help="start from the 2019 schedule (12 x 80 epochs, lr 1e-4)")
+    parser.add_argument("--cycles", type=int, default=None)
+    parser.add_argument("--epochs", type=int, default=None)
+    parser.add_argument("--lr", type=float, default=None)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--quick", action="store_true", help="generate 30 Fetch->YuMi twins; 2 cycles x 10 epochs")
     parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
@@ -45,9 +49,19 @@ def main(argv: list[str] | None = None):
         overrides = parse_overrides(args.set)
     except ValueError as err:
         parser.error(str(err))
+    if args.recipe and args.thesis:
+        parser.error("--recipe and --thesis are two starting points; give one")
+    base: dict = {}
     try:
-        cfg = SharedSpaceConfig.from_dict({"cycles": args.cycles, "epochs_per_cycle": args.epochs, "lr": args.lr,
-                                           "seed": args.seed, **overrides})
+        if args.recipe:
+            from tbc.recipes import get_recipe
+
+            base = vars(get_recipe(args.recipe).shared_space.config(0)).copy()
+        elif args.thesis:
+            base = vars(SharedSpaceConfig.thesis()).copy()
+        given = {k: v for k, v in (("cycles", args.cycles), ("epochs_per_cycle", args.epochs), ("lr", args.lr))
+                 if v is not None}
+        cfg = SharedSpaceConfig.from_dict({**base, **given, "seed": args.seed, **overrides})
     except (TypeError, ValueError) as err:
         parser.error(str(err))
     if args.quick:

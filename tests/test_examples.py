@@ -144,7 +144,7 @@ def test_train_tbc_smoke_and_bad_args(tmp_path, capsys):
     model = tmp_path / "ae.pt"
     _load("train_shared_space").main(["--quick", "--out", str(model)])
     mod = _load("train_tbc")
-    args = ["--model", str(model), "--recipe", "fetch_to_yumiconstrained/pickandplace", "--demo-attempts", "20",
+    args = ["--model", str(model), "--recipe", "fetch_to_yumiconstrained/pickandplace", "--demo-attempts", "40",
             "--frames", "200", "--out",
             str(tmp_path / "t"), "--eval-every", "100", "--eval-episodes", "2", "--set", "batch_size=16",
             "updates_per_cycle=2", "hidden=[16]", "episodes_per_cycle=1", "pretrain_updates=3", "demo_batch_size=8"]
@@ -153,7 +153,7 @@ def test_train_tbc_smoke_and_bad_args(tmp_path, capsys):
     from tbc.pipeline import DemoSet
 
     saved = DemoSet.load(tmp_path / "t" / "demos.pt")
-    assert saved.attempts == 20 and saved.student_steps == 1000 and res.curve[0][0] == saved.student_steps
+    assert saved.attempts == 40 and saved.episodes >= 1 and saved.student_steps == 2000 and res.curve[0][0] == saved.student_steps
     with pytest.raises(SystemExit):
         mod.main(["--model", str(tmp_path / "missing.pt")])
     assert "does not exist" in capsys.readouterr().err

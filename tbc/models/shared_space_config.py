@@ -21,7 +21,13 @@ __all__ = ["SharedSpaceConfig"]
 
 @dataclass
 class SharedSpaceConfig:
-    """Hyper-parameters of :func:`train_shared_space` (defaults: the 2019 settings).
+    """Hyper-parameters of :func:`train_shared_space`.
+
+    The defaults are the best measured training schedule, the one every box recipe uses (:mod:`tbc.recipes`): one
+    40-epoch cycle at lr 1e-3 (the 2019 schedule, 12 DTW cycles of 80 epochs at lr 1e-4, is
+    :meth:`thesis`; 80 epochs instead of 40 measured 0.547 against 0.587 zero-shot Pick & Place, and DTW
+    cycles 0.217 on Push: the lab log). The loss terms default to the thesis' (no cross-reconstruction, no
+    offset weight).
 
     Attributes:
         cycles: Training cycles (train, evaluate, realign).
@@ -57,13 +63,15 @@ class SharedSpaceConfig:
     Example:
         >>> from tbc.models import SharedSpaceConfig
         >>> SharedSpaceConfig(cycles=3).epochs_per_cycle
-        80
+        40
+        >>> SharedSpaceConfig.thesis().cycles, SharedSpaceConfig.thesis().lr
+        (12, 0.0001)
     """
 
-    cycles: int = 12
-    epochs_per_cycle: int = 80
+    cycles: int = 1
+    epochs_per_cycle: int = 40
     batch_size: int = 128
-    lr: float = 1e-4
+    lr: float = 1e-3
     lambda_sim: float = 2.0
     lambda_cross: float = 0.0
     offset_weight: float = 1.0
@@ -119,6 +127,11 @@ class SharedSpaceConfig:
         ):
             raise bad("hidden", "a sequence of positive ints (e.g. [60, 60])")
         self.hidden = tuple(self.hidden)
+
+    @classmethod
+    def thesis(cls, **overrides: Any) -> SharedSpaceConfig:
+        """The 2019 schedule: 12 cycles of 80 epochs at lr 1e-4 with DTW realignment between them."""
+        return cls.from_dict({"cycles": 12, "epochs_per_cycle": 80, "lr": 1e-4, "realign": True, **overrides})
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> SharedSpaceConfig:

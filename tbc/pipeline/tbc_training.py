@@ -18,6 +18,14 @@ __all__ = ["collect_translated_demos", "tbc_config", "train_tbc"]
 
 KEEP_RULES = ("success", "moved", "all")
 
+# What keeps a cloned policy online, measured best (session 34, Fetch -> YuMi and Hand -> YuMi Push: the lab log,
+# "Push with demos that push with a closed gripper"): a BC floor of 3 with an anchor to the cloned policy, the
+# actor frozen for the first 10 k and the normalisers for the first 100 k online steps, demo rows not
+# relabelled, faster target networks.
+KEEPING_DEFAULTS: dict[str, Any] = {"bc_final": 3.0, "anchor_coef": 1.0, "actor_frozen_frames": 10_000,
+                                    "normalizer_frozen_frames": 100_000, "demo_her_ratio": 0.0, "polyak": 0.8,
+                                    "fused_adam": True}
+
 
 def collect_translated_demos(translator: Translator, attempts: int, *, seed: int = 0, keep: str = "success",
                              min_object_move: float = 0.02, progress: bool = True) -> DemoSet:
@@ -91,10 +99,13 @@ def tbc_config(
 ):
     """The :class:`~tbc.training.DDPGConfig` of a TBC run.
 
-    The defaults are those of the best measured run (``docs/lab.md``, *TBC vs DDPG + HER from scratch*):
-    3 000 updates of plain behaviour cloning while the critic pre-trains, then a strong, unfiltered BC term
-    (weight 10) that falls linearly to 0 over the first 40 % of the updates. A Q-filter with a young critic
-    undoes the cloning (``benchmarks/bc_pretraining.py``); ``q_filter=True`` turns it on.
+    The defaults are those of the best measured run (the ``fetch_to_yumiconstrained/push`` recipe's training
+    stage; ``docs/lab.md``, *TBC vs DDPG + HER from scratch*): 3 000 updates of plain behaviour cloning while
+    the critic pre-trains, then a strong, unfiltered BC term (weight 10) that falls linearly to a floor of 3
+    over the first 40 % of the updates, with the policy kept near its clone (:data:`KEEPING_DEFAULTS`: an anchor
+    to the cloned policy, the actor and the normalisers frozen at first, polyak 0.8). A Q-filter with a young
+    critic undoes the cloning (``benchmarks/bc_pretraining.py``); ``q_filter=True`` turns it on. Before session
+    35 the floor and the keeping settings were off by default (``bc_final=0`` and the ``DDPGConfig`` defaults).
 
     Args:
         env_id: The student's target-task env id.
@@ -109,7 +120,7 @@ def tbc_config(
             while the critic pre-trains; see :class:`~tbc.training.DDPGConfig`).
         guide_cycles: Early cycles with one extra episode driven by the translated teacher.
         q_filter: Clone a demo action only where the critic prefers it to the policy's.
-        **overrides: Any other :class:`~tbc.training.DDPGConfig` field.
+        **overrides: Any other :class:`~tbc.training.DDPGConfig` field (over :data:`KEEPING_DEFAULTS`).
 
     Raises:
         ValueError: If ``anneal_fraction`` is not in ``(0, 1]`` or a field is invalid.
@@ -119,14 +130,17 @@ def tbc_config(
         >>> cfg = tbc_config("tbc/YumiConstrainedPush-v0", total_frames=10_000)
         >>> cfg.bc_schedule, cfg.bc_steps, cfg.demo_batch_size, cfg.pretrain_actor, cfg.q_filter
         ('linear', 1600, 64, 'bc', False)
+        >>> cfg.bc_final, cfg.anchor_coef, cfg.polyak
+        (3.0, 1.0, 0.8)
     """
     from tbc.training import DDPGConfig
 
     if isinstance(anneal_fraction, bool) or not isinstance(anneal_fraction, (int, float)) \
             or not 0 < anneal_fraction <= 1:
         raise ValueError(f"anneal_fraction must be in (0, 1], got {anneal_fraction!r}")
+    overrides = {**KEEPING_DEFAULTS, **overrides}
     base = DDPGConfig.from_dict({"env_id": env_id, "total_frames": total_frames, "pretrain_updates": pretrain_updates,
-                                 **overrides})  # (for the cycle length; a residual needs the pre-training)
+                                 **overrides})  # (for the cycle length; the anchor needs the pre-training)
     cycles = max(1, total_frames // (base.episodes_per_cycle * 50))
     bc_steps = max(1, int(anneal_fraction * cycles * base.updates_per_cycle))
     return DDPGConfig.from_dict({

@@ -118,7 +118,7 @@ _FETCH_BUTTON = Recipe(
     training=TrainingStage(
         frames=200_000, scratch=_SCRATCH, eval_every=10_000, eval_episodes=100,
         tbc={"polyak": 0.8, "fused_adam": True, "bc_final": 1.0, "anchor_coef": 1.0, "actor_frozen_frames": 20_000,
-             "normalizer_frozen_frames": 100_000}),
+             "normalizer_frozen_frames": 100_000, "demo_her_ratio": None}),
     evidence=Evidence(
         {"zero_shot_success_last": 0.843, "zero_shot_success_any": 0.93, "demos_kept": 167, "demo_attempts": 200,
          "steps_to_0.9/tbc/median": 196_000},
