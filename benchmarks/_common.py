@@ -141,38 +141,34 @@ def speed_benchmark(name: str, reference: str, default_ids: list[str], *, bar: f
     print(f"wrote {path}")
 
 
-def add_press_arguments(parser: Any) -> None:
-    """The button task's translation flags (``tbc.pipeline.build_translator``), shared by the benchmarks."""
-    parser.add_argument("--parked-at-start", action="store_true",
-                        help="button task: the translation sees the parked object at its start pose "
-                             "(tbc.pipeline.Translator)")
-    parser.add_argument("--press-dwell", type=int, default=0,
-                        help="button task: the teacher keeps pressing this many steps after its object appeared")
-    parser.add_argument("--press-lift", type=float, default=0.0,
-                        help="button task: the Fetch teacher then lifts its closed gripper this high (m) before "
-                             "the Pick & Place")
+def add_translation_arguments(parser: Any, *, default_recipe: str | None = None) -> None:
+    """``--recipe`` / ``--translation KEY=VALUE`` / ``--protocol``: the translation a benchmark runs.
+
+    The translation starts from a recipe's (:mod:`tbc.recipes`; none: the thesis' translation, every option
+    off), ``--translation`` changes single :class:`~tbc.recipes.TranslationStage` fields (values as JSON, e.g.
+    ``anchor=true gain=0.3 'feedforward_source="teacher"'``) and ``--protocol open-loop`` drops the couplings
+    (retry, sync_object). Read it back with :func:`translation_from_args`.
+    """
+    parser.add_argument("--recipe", default=default_recipe,
+                        help="start from this recipe's translation (tbc.recipes; default: the thesis' translation)")
+    parser.add_argument("--translation", nargs="*", default=[], metavar="KEY=VALUE",
+                        help="change translation options (tbc.recipes.TranslationStage fields, values as JSON)")
+    parser.add_argument("--protocol", choices=("recipe", "open-loop"), default="recipe",
+                        help="open-loop: the teacher runs its own episode (no retry, no sync_object)")
 
 
-def add_tracker_arguments(parser: Any) -> None:
-    """The tracking controller's flags (``tbc.pipeline.build_translator``), shared by the benchmarks."""
-    parser.add_argument("--gain", type=float, default=None, help="tracking gain (default: the tracker's)")
-    parser.add_argument("--feedforward", type=float, default=0.0,
-                        help="tracker velocity feed-forward (tbc.controllers.tracking; 0: the thesis' P-controller)")
-    parser.add_argument("--feedforward-source", choices=("target", "teacher"), default="target",
-                        help="what the feed-forward feeds: the target's change, or the teacher's grip "
-                             "displacement (tbc.pipeline.Translator)")
-    parser.add_argument("--blocked-phases", nargs="*", default=[],
-                        help="teacher phases in which the blocked part of its command is added to the student's "
-                             "targets (tbc.pipeline.Translator's blocked; e.g. press for the button, push for Push)")
-    parser.add_argument("--retry", action="store_true",
-                        help="the teacher demonstrates a correction when it is done and the student's object is "
-                             "off the goal (tbc.pipeline.Translator's retry; off: the thesis)")
-    parser.add_argument("--sync-object", action="store_true",
-                        help="before every teacher step the teacher's object is moved to the student's "
-                             "(tbc.pipeline.Translator's sync_object; off: the thesis)")
-    parser.add_argument("--pusher-gap", type=float, default=None,
-                        help="YuMi-constrained students push with one gripper, the other this far (m) along y "
-                             "(tbc.pipeline.Translator's pusher_gap; off: the decoded grippers)")
+def translation_from_args(parser: Any, args: Any):
+    """The :class:`~tbc.recipes.TranslationStage` of :func:`add_translation_arguments`' flags (usage errors on
+    a bad recipe name or option)."""
+    from tbc.cli import parse_overrides
+    from tbc.recipes import TranslationStage, get_recipe
+
+    try:
+        base = get_recipe(args.recipe).translation if args.recipe else TranslationStage()
+        t = base.updated(parse_overrides(args.translation))
+    except (TypeError, ValueError) as err:
+        parser.error(f"--recipe/--translation: {err}")
+    return t.open_loop() if args.protocol == "open-loop" else t
 
 
 def run_jobs(fn: Any, jobs: list, processes: int, *, one_job_per_process: bool = False):

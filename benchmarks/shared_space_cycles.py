@@ -9,7 +9,7 @@ zero-shot transfer on *validation* seeds (8 000 000 + k, disjoint from the 9 000
 With ``--no-realign`` every cycle trains on the linear alignment from a fresh initialisation: the cycles
 are independent restarts, selected by validation zero-shot success. ``--test-all`` also tests every
 cycle's model on the held-out seeds, which shows whether the validation choice carries over (it costs
-``cycles x episodes`` translated episodes per task). ``--anchor`` / ``--hold`` translate as in
+``cycles x episodes`` translated episodes per task). ``--recipe`` / ``--translation`` choose the translation as in
 ``benchmarks/zero_shot.py``. Every cycle's model is saved beside the selected one (``<out>_cycle<k>.pt``), so
 ``benchmarks/shared_space_ensemble.py --models`` can average them without training them again.
 
@@ -27,7 +27,7 @@ import json
 from pathlib import Path
 
 import numpy as np
-from _common import RESULTS, add_tracker_arguments, write_result
+from _common import RESULTS, add_translation_arguments, translation_from_args, write_result
 
 import tbc
 
@@ -47,10 +47,7 @@ def main() -> None:
     parser.add_argument("--val-seed", type=int, default=8_000_000, help="first validation episode seed")
     parser.add_argument("--no-realign", action="store_true",
                         help="no DTW realignment: every cycle is a restart on the linear alignment")
-    parser.add_argument("--anchor", action="store_true", help="object-anchored translation")
-    parser.add_argument("--hold", action="store_true", help="keep the targets while the teacher holds")
-    parser.add_argument("--squeeze-below", type=float, default=None, help="YuMi tracker: command a firm grasp whenever the decoded gap is below this (m); off by default")
-    add_tracker_arguments(parser)
+    add_translation_arguments(parser)
     parser.add_argument("--lambda-cross", type=float, default=0.0,
                         help="weight of the cross-reconstruction loss (SharedSpaceConfig.lambda_cross; 0: the thesis)")
     parser.add_argument("--offset-weight", type=float, default=1.0,
@@ -60,6 +57,7 @@ def main() -> None:
     parser.add_argument("--name", default="shared_space_cycles", help="results/<name>.json and .png")
     parser.add_argument("--out", type=Path, default=None, help="model path (default: beside the twins)")
     args = parser.parse_args()
+    translation = translation_from_args(parser, args)
     if args.val_seed >= 9_000_000 or args.val_seed + args.val_episodes > 9_000_000:
         parser.error(f"--val-seed {args.val_seed}: validation seeds must stay below the held-out 9 000 000+")
     tbc.limit_threads(1)
@@ -82,11 +80,7 @@ def main() -> None:
         return out.with_name(f"{out.stem}_cycle{c}.pt")
 
     def translator(task: str, model):
-        return build_translator(f"tbc/{args.teacher}{task}-v0", f"tbc/{args.student}{task}-v0", model,
-                                anchor=args.anchor, hold=args.hold, squeeze_below=args.squeeze_below,
-                                gain=args.gain, feedforward=args.feedforward,
-                                feedforward_source=args.feedforward_source,
-                                blocked_phases=tuple(args.blocked_phases), retry=args.retry, pusher_gap=args.pusher_gap, sync_object=args.sync_object)
+        return build_translator(*translation.ids(args.teacher, args.student, task), model, **translation.options())
 
     def score(model) -> float:
         res = {task: translator(task, model).zero_shot(range(args.val_seed, args.val_seed + args.val_episodes))
@@ -130,10 +124,8 @@ def main() -> None:
                 print(f"cycle {c} held-out {task}: {zs['success']}", flush=True)
     write_result(args.name, seeds=[args.seed], metrics=metrics,
                  extra={"twins": str(args.twins), "model": str(out), "episodes": args.episodes,
-                        "val_episodes": args.val_episodes, "val_seed": args.val_seed, "anchor": args.anchor,
-                        "hold": args.hold, "squeeze_below": args.squeeze_below, "realign": not args.no_realign,
-                        "gain": args.gain, "feedforward": args.feedforward, "feedforward_source": args.feedforward_source,
-                        "blocked_phases": list(args.blocked_phases), "retry": args.retry, "sync_object": args.sync_object, "pusher_gap": args.pusher_gap,
+                        "val_episodes": args.val_episodes, "val_seed": args.val_seed, **translation.to_dict(),
+                        "realign": not args.no_realign,
                         "teacher_kwargs": ds.meta["config"].get("teacher_kwargs", {}),
                         "shared_space": json.loads(json.dumps(cfg.__dict__, default=str))})
     _plot(cycles, per_cycle, ds, best, torch, RESULTS / f"{args.name}.png", [int(i) for i in res.val_episodes[:3]],

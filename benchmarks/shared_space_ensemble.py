@@ -25,7 +25,7 @@ import argparse
 import json
 from pathlib import Path
 
-from _common import add_tracker_arguments, write_result
+from _common import add_translation_arguments, translation_from_args, write_result
 
 import tbc
 
@@ -50,15 +50,14 @@ def main() -> None:
     parser.add_argument("--epochs", type=int, default=40)
     parser.add_argument("--lr", type=float, default=1e-3)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--anchor", action="store_true", help="object-anchored translation")
-    parser.add_argument("--hold", action="store_true", help="keep the targets while the teacher holds")
     parser.add_argument("--val-episodes", type=int, default=60)
     parser.add_argument("--episodes", type=int, default=300)
     parser.add_argument("--val-only", action="store_true",
                         help="score the validation seeds only (choose on them before spending held-out seeds)")
     parser.add_argument("--name", default="shared_space_ensemble")
-    add_tracker_arguments(parser)
+    add_translation_arguments(parser)
     args = parser.parse_args()
+    translation = translation_from_args(parser, args)
     ranking: list[tuple[float, str]] = []
     if args.from_results is not None:
         if args.models is not None:
@@ -111,10 +110,7 @@ def main() -> None:
     for label, idx in subsets.items():
         ens = PairedAutoencoderEnsemble([members[i] for i in idx])
         for task in args.tasks:
-            tr = build_translator(f"tbc/{args.teacher}{task}-v0", f"tbc/{args.student}{task}-v0", ens,
-                                  anchor=args.anchor, hold=args.hold, gain=args.gain, feedforward=args.feedforward,
-                                  feedforward_source=args.feedforward_source,
-                                  blocked_phases=tuple(args.blocked_phases), retry=args.retry, pusher_gap=args.pusher_gap, sync_object=args.sync_object)
+            tr = build_translator(*translation.ids(args.teacher, args.student, task), ens, **translation.options())
             splits = (("val", 8_000_000, args.val_episodes), ("test", 9_000_000, args.episodes))
             for split, first, n in splits[:1] if args.val_only else splits:
                 zs = tr.zero_shot(range(first, first + n))
@@ -125,10 +121,8 @@ def main() -> None:
     write_result(args.name, seeds=[args.seed], metrics=metrics,
                  extra={"twins": str(args.twins), "members": [str(p) for p in paths], "subsets": subsets,
                         "ranked_from": args.from_results, "ranking": [[v, p] for v, p in ranking],
-                        "anchor": args.anchor, "hold": args.hold, "val_episodes": args.val_episodes,
-                        "episodes": 0 if args.val_only else args.episodes, "gain": args.gain,
-                        "feedforward": args.feedforward, "feedforward_source": args.feedforward_source,
-                        "blocked_phases": list(args.blocked_phases), "retry": args.retry, "sync_object": args.sync_object, "pusher_gap": args.pusher_gap,
+                        **translation.to_dict(), "val_episodes": args.val_episodes,
+                        "episodes": 0 if args.val_only else args.episodes,
                         # with --models the members were trained elsewhere: their files hold their settings
                         "shared_space": None if args.models else json.loads(json.dumps(cfg.__dict__, default=str))})
 

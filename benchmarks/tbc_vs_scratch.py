@@ -26,13 +26,13 @@ from pathlib import Path
 import numpy as np
 from _common import (
     RESULTS,
-    add_press_arguments,
-    add_tracker_arguments,
+    add_translation_arguments,
     reached,
     run_jobs,
     run_minutes_per_100k,
     seed_runs,
     steps_to,
+    translation_from_args,
     write_result,
 )
 
@@ -312,17 +312,7 @@ def main() -> None:
     parser.add_argument("--keep", default="moved", choices=["success", "moved", "all"],
                         help="which translated episodes become demos (see collect_translated_demos)")
     parser.add_argument("--demo-seed", type=int, default=3_000_000)
-    parser.add_argument("--anchor", action="store_true",
-                        help="object-anchored translation for the demos (tbc.pipeline.Translator)")
-    add_press_arguments(parser)
-    parser.add_argument("--squeeze-below", type=float, default=None, help="YuMi tracker: command a firm grasp whenever the decoded gap is below this (m); off by default")
-    parser.add_argument("--teacher-task", default=None,
-                        help="the teacher's own task for the demos, run on the student task's starts and goals "
-                             "(default: the student's task; e.g. PickAndPlace for Push: Fetch's Push env blocks its "
-                             "fingers, its Pick & Place env carries the box to the same table goal)")
-    parser.add_argument("--hold", action="store_true",
-                        help="the student keeps its targets while the teacher holds (tbc.pipeline.Translator)")
-    add_tracker_arguments(parser)
+    add_translation_arguments(parser)  # the demos' (and guided episodes') translation
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
     parser.add_argument("--frames", type=int, default=150_000, help="TBC online frames (scratch gets + demo steps)")
     parser.add_argument("--scratch-frames", type=int, default=None,
@@ -362,23 +352,7 @@ def main() -> None:
             parser.error(str(err))
         common = {"eval_every": args.eval_every, "eval_episodes": args.eval_episodes,
                   "checkpoint_every": args.eval_every}
-        translation = {"anchor": args.anchor, "hold": args.hold, "squeeze_below": args.squeeze_below,
-                       "teacher_task": args.teacher_task}
-        if args.parked_at_start or args.press_dwell or args.press_lift or args.blocked_phases:
-            # only where used: the records of older runs stay as they were
-            translation.update(parked_at_start=args.parked_at_start, press_dwell=args.press_dwell,
-                               press_lift=args.press_lift, blocked_phases=list(args.blocked_phases))
-        if args.feedforward:
-            translation["feedforward"] = args.feedforward
-            translation["feedforward_source"] = args.feedforward_source
-        if args.gain is not None:
-            translation["gain"] = args.gain
-        if args.retry:
-            translation["retry"] = True
-        if args.sync_object:
-            translation["sync_object"] = True
-        if args.pusher_gap is not None:
-            translation["pusher_gap"] = args.pusher_gap
+        translation = translation_from_args(parser, args).to_dict()
         for task in args.tasks if "tbc" in args.kinds else []:
             if not args.demo_set.startswith("demos"):
                 parser.error(f"--demo-set must start with 'demos', got {args.demo_set!r}")

@@ -14,7 +14,7 @@ import dataclasses
 import json
 from pathlib import Path
 
-from _common import add_press_arguments, add_tracker_arguments, write_result
+from _common import add_translation_arguments, translation_from_args, write_result
 
 import tbc
 
@@ -33,16 +33,7 @@ def main() -> None:
     parser.add_argument("--lr", type=float, default=1e-3)
     parser.add_argument("--episodes", type=int, default=300)
     parser.add_argument("--seed", type=int, default=0)
-    add_tracker_arguments(parser)
-    parser.add_argument("--anchor", action="store_true",
-                        help="object-anchored translation (decoded grasp point relative to the teacher's object)")
-    parser.add_argument("--hold", action="store_true",
-                        help="the student keeps its targets while the teacher is in its 'hold' phase")
-    add_press_arguments(parser)
-    parser.add_argument("--squeeze-below", type=float, default=None, help="YuMi tracker: command a firm grasp whenever the decoded gap is below this (m); off by default")
-    parser.add_argument("--teacher-task", default=None,
-                        help="the teacher runs this task of its own on every target task's starts and goals "
-                             "(default: the same task; metrics then go under <pair>/<task>_by_<teacher task>/)")
+    add_translation_arguments(parser)
     parser.add_argument("--eval-seed", type=int, default=9_000_000,
                         help="first translated episode seed (9 000 000+: held out; 8 000 000+: tuning)")
     parser.add_argument("--teacher-start", type=float, nargs=2, default=None, metavar=("LOW", "HIGH"),
@@ -62,6 +53,7 @@ def main() -> None:
                         help="weight of the cross-reconstruction loss (SharedSpaceConfig.lambda_cross; 0: the thesis)")
     parser.add_argument("--name", default="zero_shot", help="results/<name>.json")
     args = parser.parse_args()
+    translation = translation_from_args(parser, args)
     tbc.limit_threads(1)
     from tbc.data import TwinConfig, generate_twins
     from tbc.models import SharedSpaceConfig
@@ -105,26 +97,20 @@ def main() -> None:
     metrics = {f"{pair}/twin_rejection_rate": round(twins.meta["rejection_rate"], 4)}
     # the press options act on the button task only (the other tasks have no parked object and no press);
     # --blocked-phases on every task (the Translator refuses phases its teacher does not have)
-    press = {"parked_at_start": args.parked_at_start, "press_dwell": args.press_dwell, "press_lift": args.press_lift}
+    press = ("parked_at_start", "press_dwell", "press_lift")
     for task in args.tasks:
-        tr = build_translator(f"tbc/{args.teacher}{args.teacher_task or task}-v0", f"tbc/{args.student}{task}-v0", model, gain=args.gain,
-                              anchor=args.anchor, hold=args.hold, squeeze_below=args.squeeze_below,
-                              feedforward=args.feedforward, feedforward_source=args.feedforward_source, blocked_phases=tuple(args.blocked_phases), retry=args.retry, pusher_gap=args.pusher_gap, sync_object=args.sync_object,
-                              **(press if task == "PickAndPlaceButton" else {}))
+        options = {k: v for k, v in translation.options().items() if task == "PickAndPlaceButton" or k not in press}
+        tr = build_translator(*translation.ids(args.teacher, args.student, task), model, **options)
         zs = tr.zero_shot(range(args.eval_seed, args.eval_seed + args.episodes))
-        key = task.lower() if args.teacher_task in (None, task) else f"{task.lower()}_by_{args.teacher_task.lower()}"
+        key = task.lower() if translation.teacher_task in (None, task) else f"{task.lower()}_by_{translation.teacher_task.lower()}"
         metrics[f"{pair}/{key}/success_last"] = zs["success"]
         metrics[f"{pair}/{key}/success_any"] = zs["success_any"]
         metrics[f"{pair}/{key}/min_grip_object_distance"] = round(zs["min_grip_object_distance"], 4)
         print(task, zs, flush=True)
     write_result(args.name, seeds=[args.seed], metrics=metrics,
                  extra={"twins": args.twins, "shared_space": json.loads(json.dumps(dataclasses.asdict(cfg), default=str)),
-                        "tracking_gain": tr.tracker.gain, "feedforward": args.feedforward, "feedforward_source": args.feedforward_source, "teacher_kwargs": teacher_kwargs,
-                        "via_prob": args.via_prob, "via_body": args.via_body, "touch_prob": args.touch_prob, "model": str(model_path), "anchor": args.anchor,
-                        "hold": args.hold, "squeeze_below": args.squeeze_below, "teacher_task": args.teacher_task,
-                        "parked_at_start": args.parked_at_start, "press_dwell": args.press_dwell,
-                        "press_lift": args.press_lift,
-                        "blocked_phases": list(args.blocked_phases), "retry": args.retry, "sync_object": args.sync_object, "pusher_gap": args.pusher_gap,
+                        "tracking_gain": tr.tracker.gain, "teacher_kwargs": teacher_kwargs,
+                        "via_prob": args.via_prob, "via_body": args.via_body, "touch_prob": args.touch_prob, "model": str(model_path), **translation.to_dict(),
                         "history": json.loads(json.dumps(history, default=float)), "episodes": args.episodes})
 
 

@@ -10,7 +10,7 @@ sorts every failure (student's object not within the env's threshold of the goal
 On Push tasks it also breaks the episodes down by push direction (``_common.by_push_direction``).
 
 Usage: python benchmarks/zero_shot_failures.py --model PATH [PATH ...] [--task Push] [--episodes 60]
-[--eval-seed 8000000] [--anchor] [--hold] [--name zero_shot_failures]
+[--eval-seed 8000000] [--recipe NAME] [--translation KEY=VALUE ...] [--name zero_shot_failures]
 Several ``--model`` paths are translated as their :class:`~tbc.models.PairedAutoencoderEnsemble` (the mean
 of the members' cross-decoded states). Every model must have been trained on the ``--teacher`` and
 ``--student`` robots (their layouts are checked). Writes ``benchmarks/results/<name>.json``.
@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from _common import add_tracker_arguments, by_push_direction, write_result
+from _common import add_translation_arguments, by_push_direction, translation_from_args, write_result
 
 import tbc
 
@@ -57,14 +57,12 @@ def main() -> None:
     parser.add_argument("--task", default="Push")
     parser.add_argument("--episodes", type=int, default=60)
     parser.add_argument("--eval-seed", type=int, default=8_000_000, help="8 000 000+: the tuning seeds")
-    parser.add_argument("--anchor", action="store_true")
-    parser.add_argument("--hold", action="store_true")
-    parser.add_argument("--squeeze-below", type=float, default=None, help="YuMi tracker: command a firm grasp whenever the decoded gap is below this (m); off by default")
-    add_tracker_arguments(parser)
+    add_translation_arguments(parser)
     parser.add_argument("--name", default="zero_shot_failures")
     args = parser.parse_args()
     if args.episodes < 1:
         parser.error(f"--episodes must be >= 1, got {args.episodes}")
+    translation = translation_from_args(parser, args)
     tbc.limit_threads(1)
     from tbc.envs.registry import ROBOTS
     from tbc.models import load_translation_model
@@ -77,10 +75,7 @@ def main() -> None:
         model = load_translation_model(args.model, {"robot_a": args.teacher, "robot_b": args.student})
     except (FileNotFoundError, ValueError) as err:
         parser.error(f"--model: {err}")
-    tr = build_translator(f"tbc/{args.teacher}{args.task}-v0", f"tbc/{args.student}{args.task}-v0", model,
-                          anchor=args.anchor, hold=args.hold, squeeze_below=args.squeeze_below, gain=args.gain,
-                          feedforward=args.feedforward, feedforward_source=args.feedforward_source,
-                          blocked_phases=tuple(args.blocked_phases), retry=args.retry, pusher_gap=args.pusher_gap, sync_object=args.sync_object)
+    tr = build_translator(*translation.ids(args.teacher, args.student, args.task), model, **translation.options())
     threshold = float(tr.student_env.unwrapped.distance_threshold)
     seeds = range(args.eval_seed, args.eval_seed + args.episodes)
     episodes = [tr.run(s) for s in seeds]
@@ -89,7 +84,7 @@ def main() -> None:
     metrics = {f"{key}/{k}": v for k, v in sorted(counts.items())}
     metrics[f"{key}/success_last"] = counts.get("success", 0) / args.episodes
     metrics[f"{key}/success_any"] = float(np.mean([ep.success_any for ep in episodes]))
-    if args.retry:
+    if translation.retry:
         metrics[f"{key}/retried_episodes"] = sum(ep.retries > 0 for ep in episodes)
     if args.task.startswith("Push"):  # per push direction (world-frame vectors: the same in the table frame)
         rows = []
@@ -100,9 +95,7 @@ def main() -> None:
         metrics.update(by_push_direction(f"{key}/by_direction", rows))
     print(metrics, flush=True)
     write_result(args.name, seeds=[args.eval_seed], metrics=metrics,
-                 extra={"model": str(args.model[0]) if len(args.model) == 1 else [str(p) for p in args.model], "anchor": args.anchor, "hold": args.hold, "squeeze_below": args.squeeze_below,
-                        "gain": args.gain, "feedforward": args.feedforward, "feedforward_source": args.feedforward_source,
-                        "blocked_phases": list(args.blocked_phases), "retry": args.retry, "sync_object": args.sync_object, "pusher_gap": args.pusher_gap, "episodes": args.episodes, "threshold": threshold})
+                 extra={"model": str(args.model[0]) if len(args.model) == 1 else [str(p) for p in args.model], **translation.to_dict(), "protocol": translation.protocol, "episodes": args.episodes, "threshold": threshold})
 
 
 if __name__ == "__main__":
