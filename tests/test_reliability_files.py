@@ -126,7 +126,7 @@ def test_shared_space_checkpoint_bad_files(ae_ckpt, tmp_path):
     torch.save(payload, cases["flip"])
     with pytest.raises(ValueError, match=r"flip\.ckpt: checksum mismatch"):
         resume(cases["flip"])
-    with pytest.raises(ValueError, match=r"ss\.ckpt: checkpoint of a different SharedSpaceConfig \(lr: 0\.0001 in the file, 0\.5 now\)"):
+    with pytest.raises(ValueError, match=r"ss\.ckpt: checkpoint of a different SharedSpaceConfig \(lr: 0\.001 in the file, 0\.5 now\)"):
         resume(ae_ckpt, cfg=SharedSpaceConfig(**{**CFG.__dict__, "lr": 0.5}))
     with pytest.raises(ValueError, match=r"ss\.ckpt: checkpoint of a different layout / robot pair"):
         resume(ae_ckpt, layout={"robot_a": "Fetch", "robot_b": "YumiConstrained"})
