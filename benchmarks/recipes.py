@@ -25,8 +25,8 @@ from pathlib import Path
 from _common import RESULTS, write_result
 
 
-def collect(run: Path) -> tuple[str, dict[str, float], dict[str, list], list[int]]:
-    """Metrics and curves of one run folder."""
+def collect(run: Path, *, wall_clock: bool = False) -> tuple[str, dict[str, float], dict[str, list], list[int]]:
+    """Metrics and curves of one run folder (``wall_clock``: minutes from its first file to its summary)."""
     try:
         recipe = json.loads((run / "recipe.json").read_text())
         summary = json.loads((run / "summary.json").read_text())
@@ -58,9 +58,9 @@ def collect(run: Path) -> tuple[str, dict[str, float], dict[str, list], list[int
                     m[f"{name}/{new}"] = value
         curves = {f"{name}/{k}": v for k, v in training["curves"].items()}
     timings = run / "timings.json"
-    if timings.exists():
+    if timings.exists() and not wall_clock:
         m[f"{name}/minutes"] = round(sum(json.loads(timings.read_text()).values()) / 60, 1)
-    else:  # a run made before timings were kept: from its first file to its summary
+    else:  # from its first file to its summary (an uninterrupted run, or one begun before timings were kept)
         m[f"{name}/minutes"] = round(((run / "summary.json").stat().st_mtime - (run / "recipe.json").stat().st_mtime)
                                      / 60, 1)
     return name, m, curves, summary.get("seeds", [])
@@ -69,25 +69,33 @@ def collect(run: Path) -> tuple[str, dict[str, float], dict[str, list], list[int
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", type=Path, nargs="+", help="run folders of examples/transfer.py")
-    parser.add_argument("--seeds-note", default="training seeds as listed; zero-shot on the recipe's held-out seeds "
-                                                "(9 000 000+); none of them used for a choice",
-                        help="how the seeds relate to tuning (shown on the results page)")
+    parser.add_argument("--wall-clock", action="store_true",
+                        help="minutes from each folder's recipe.json to its summary.json (for uninterrupted runs "
+                             "begun before timings.json was kept) instead of timings.json")
+    parser.add_argument("--seeds-note", default=None,
+                        help="how the seeds relate to tuning (shown on the results page; default: the file's, or "
+                             "a note that the training seeds are as listed)")
     args = parser.parse_args()
     previous = RESULTS / "recipes.json"
-    metrics, curves, seeds = {}, {}, set()
+    metrics, curves, seeds, runs = {}, {}, set(), {}
+    note = "training seeds as listed; zero-shot on the recipe's held-out seeds (9 000 000+)"
     if previous.exists():
         old = json.loads(previous.read_text())
         metrics, curves, seeds = old["metrics"], old["curves"], set(old["seeds"])
+        runs, note = old.get("runs", {}), old.get("seeds_note", note)
     for run in args.runs:
-        name, m, c, s = collect(run)
+        name, m, c, s = collect(run, wall_clock=args.wall_clock)
         metrics = {k: v for k, v in metrics.items() if not k.startswith(f"{name}/")}
         curves = {k: v for k, v in curves.items() if not k.startswith(f"{name}/")}
         metrics.update(m)
         curves.update(c)
         seeds.update(s)
+        summary = json.loads((run / "summary.json").read_text())
+        stages = [k for k in ("twins", "shared_space", "zero_shot", "demos", "training") if k in summary]
+        runs[name] = {"seeds": s if "training" in summary else [], "scale": summary["scale"], "until": stages[-1]}
         print(name, {k.split("/", 2)[2]: v for k, v in m.items()})
     print(write_result("recipes", seeds=sorted(seeds), metrics=metrics, curves=curves,
-                       extra={"seeds_note": args.seeds_note}))
+                       extra={"seeds_note": args.seeds_note or note, "runs": runs}))
 
 
 if __name__ == "__main__":

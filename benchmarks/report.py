@@ -76,17 +76,28 @@ def _transfer_section() -> list[str]:
         return out
     m = rep["metrics"]
     names = sorted({k.split("/")[0] + "/" + k.split("/")[1] for k in m if k.count("/") >= 2})
-    out += [f"Command: `{rep['command']}`; machine: {rep['machine']}; date {rep['date'][:10]}.", "",
-            "| recipe | scale | zero-shot last / any (protocol) | TBC / scratch steps to 0.9 (median) | ratio | minutes |",
-            "|---|---|---|---|---|---|"]
+    out += [f"Collected by `python benchmarks/recipes.py <run folders>`; machine: {rep['machine']}; date "
+            f"{rep['date'][:10]}. Each row's run: its command, from an empty folder.", "",
+            "| recipe | zero-shot last / any (protocol) | demos kept | TBC / scratch steps to 0.9 (median) | ratio | "
+            "minutes | command |", "|---|---|---|---|---|---|---|"]
     for name in names:
         def g(key: str, name: str = name) -> float | None:
             return m.get(f"{name}/{key}")
 
         zs = "; ".join(f"{_num(g(f'zero_shot/{p}/success_last'))} / {_num(g(f'zero_shot/{p}/success_any'))} ({p})"
                        for p in ("coupled", "open-loop") if g(f"zero_shot/{p}/success_last") is not None)
-        out.append(f"| `{name}` | {_num(g('scale'), 2)} | {zs or '–'} | {_k(g('steps_to_0.9/tbc/median'))} / "
-                   f"{_k(g('steps_to_0.9/scratch/median'))} | {_num(g('ratio_steps_to_0.9'))} | {_num(g('minutes'), 1)} |")
+        run = rep.get("runs", {}).get(name, {})
+        cmd = f"python examples/transfer.py --recipe {name}"
+        if run.get("scale", 1.0) != 1.0:
+            cmd += f" --scale {run['scale']:g}"
+        if run.get("until", "training") != "training":
+            cmd += f" --until {run['until']}"
+        if run.get("seeds"):
+            cmd += " --seeds " + " ".join(map(str, run["seeds"]))
+        demos = f"{g('demos_kept'):.0f} of {g('demo_attempts'):.0f}" if g("demos_kept") is not None else "–"
+        out.append(f"| `{name}` | {zs or '–'} | {demos} | {_k(g('steps_to_0.9/tbc/median'))} / "
+                   f"{_k(g('steps_to_0.9/scratch/median'))} | {_num(g('ratio_steps_to_0.9'))} | {_num(g('minutes'), 1)} | "
+                   f"`{cmd}` |")
     out += ["", f"Seeds: {rep.get('seeds_note', rep['seeds'])}.", ""]
     return out
 
