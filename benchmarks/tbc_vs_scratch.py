@@ -46,7 +46,7 @@ def _task_root(teacher: str, student: str, task: str) -> Path:
 
 
 def _translator(teacher: str, student: str, task: str, model_path, translation: dict):
-    """The translator of the demos and the guided episodes: ``translation`` holds ``anchor``, ``hold``,
+    """The translator of the demos: ``translation`` holds ``anchor``, ``hold``,
     ``squeeze_below``, ``teacher_task`` (the teacher's own task, default ``task``) and, where set, the press
     options, ``feedforward``, ``gain``, ``retry``, ``sync_object`` and ``pusher_gap``. ``model_path`` is one
     model file or a list of several (translated as their ensemble, :func:`tbc.models.load_translation_model`)."""
@@ -105,10 +105,7 @@ def run_one(job: tuple) -> str:
         cfg = tbc_config(student_id, total_frames=extend_from or frames, seed=seed, **common, **overrides)
         cfg = dataclasses.replace(cfg, total_frames=frames)  # an extended run keeps its original BC schedule
         check_same_recipe(out, cfg)
-        translator = None
-        if cfg.guide_cycles:
-            translator = _translator(teacher, student, task, model_path, translation)  # the demos' translation
-        train_tbc(cfg, demos, out, translator=translator, progress=False, extend=extend_from is not None,
+        train_tbc(cfg, demos, out, progress=False, extend=extend_from is not None,
                   stop_at_success=stop_at)
     else:
         if scratch_frames is None:
@@ -312,7 +309,7 @@ def main() -> None:
     parser.add_argument("--keep", default="moved", choices=["success", "moved", "all"],
                         help="which translated episodes become demos (see collect_translated_demos)")
     parser.add_argument("--demo-seed", type=int, default=3_000_000)
-    add_translation_arguments(parser)  # the demos' (and guided episodes') translation
+    add_translation_arguments(parser)  # the demos' translation
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
     parser.add_argument("--frames", type=int, default=150_000, help="TBC online frames (scratch gets + demo steps)")
     parser.add_argument("--scratch-frames", type=int, default=None,

@@ -85,7 +85,7 @@ def main(argv: list[str] | None = None):
                                         seed=recipe.demos.seed, identity={"translation": translation.to_dict()})
         demos.save(demo_path)
     print(f"{demos.episodes} demos from {demos.attempts} translated episodes ({demos.student_steps} student steps)")
-    result = train_tbc(training.tbc_config(student_id, seed=args.seed), demos, args.out, translator=translator,
+    result = train_tbc(training.tbc_config(student_id, seed=args.seed), demos, args.out,
                        stop_at_success=training.stop_at)
     print(f"final success {result.curve[-1][1]:.2f} after {result.frames + demos.student_steps} student steps "
           f"(demos included); curve in {args.out / 'curve.png'}")

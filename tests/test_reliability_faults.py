@@ -1,7 +1,7 @@
 """Faults: a run killed (SIGKILL) at a random point resumes to exactly the uninterrupted result.
 
 (a) twin generation, (b) shared-space (autoencoder) training, (c) TBC training (DDPG + HER + BC from
-demos, with pre-training, an annealed BC weight and guided episodes). Each is killed at a seeded random
+demos, with pre-training, an annealed BC weight, the anchor and online actor updates). Each is killed at a seeded random
 moment after its first commit/checkpoint, resumed in this process, and compared with an uninterrupted
 run of the same seed: no duplicated or missing episodes/transitions, bit-identical weights.
 
@@ -254,12 +254,11 @@ def run(out):
     torch.manual_seed(0)
     ae = PairedAutoencoder(28, 28, hidden=(8,))
     ae.fit_scalers(torch.randn(64, 28), torch.randn(64, 28))
-    translator = build_translator("tbc/FetchPush-v0", "tbc/FetchPush-v0", ae)
     cfg = tbc_config("tbc/FetchPush-v0", total_frames=600, seed=3, demo_batch_size=8, pretrain_updates=5,
-                     guide_cycles=2, episodes_per_cycle=1, updates_per_cycle=4, batch_size=32, hidden=[32, 32],
-                     buffer_size=2000,
+                     episodes_per_cycle=1, updates_per_cycle=4, batch_size=32, hidden=[32, 32],
+                     buffer_size=2000, actor_frozen_frames=100, normalizer_frozen_frames=200,
                      eval_every=200, eval_episodes=1, checkpoint_every=100)
-    return train_tbc(cfg, demos, out, translator=translator, progress=False)
+    return train_tbc(cfg, demos, out, progress=False)
 
 if __name__ == "__main__":
     run(sys.argv[1])
@@ -283,7 +282,7 @@ def test_tbc_training_killed_at_random_point_resumes_exactly(tmp_path):
     ref = torch.load(tmp_path / "ref" / "checkpoint.pt", weights_only=False)
     got = torch.load(killed / "checkpoint.pt", weights_only=False)
     assert got["frames"] == ref["frames"] and got["cycle"] == ref["cycle"]
-    assert got["buffer"]["_storage"]["_len"] == 600  # 10 collected + 2 guided episodes of 50 steps
+    assert got["buffer"]["_storage"]["_len"] == 600  # 12 collected episodes of 50 steps
     assert _same_buffer(got["buffer"], ref["buffer"])  # every transition once, in order: none lost or doubled
     assert _same(got["loss"], ref["loss"])  # networks, targets, normalisers, BC schedule
     assert _same(got["optim_actor"], ref["optim_actor"]) and _same(got["optim_critic"], ref["optim_critic"])

@@ -260,24 +260,17 @@ def test_bc_pretraining_clones_the_demos(tmp_path):
         DDPGConfig.from_dict({**cfg, "pretrain_actor": "bcq"})
 
 
-def test_tbc_levers_demos_pretrain_guide(tmp_path):
-    from tbc.models import PairedAutoencoder
-    from tbc.pipeline import build_translator, make_demo_buffer
+def test_tbc_levers_demos_pretrain(tmp_path):
+    from tbc.pipeline import make_demo_buffer
 
-    env_id = "tbc/FetchPush-v0"
     demos = _scripted_demo()
-    ae = PairedAutoencoder(28, 28)
-    ae.fit_scalers(torch.randn(32, 28), torch.randn(32, 28))
-    guide = build_translator(env_id, env_id, ae).run
     cfg = {**TINY, "total_frames": 200, "checkpoint_every": 0, "demo_batch_size": 8, "pretrain_updates": 3,
-           "guide_cycles": 1, "bc_schedule": "linear", "bc_final": 0.0, "bc_steps": 8, "n_steps": 3}
+           "bc_schedule": "linear", "bc_final": 0.0, "bc_steps": 8, "n_steps": 3}
     res = train_ddpg(cfg, tmp_path, demo_buffer=make_demo_buffer(demos, batch_size=8), demo_frames=demos.student_steps,
-                     guide=guide, progress=False)
-    assert res.frames == 200  # the guided episode's 50 steps count against the budget
+                     progress=False)
+    assert res.frames == 200
     assert res.timings["collect"] > 0
     assert res.curve[0][0] == demos.student_steps  # the x axis starts after the demo budget
-    with pytest.raises(ValueError, match="needs a guide"):
-        train_ddpg({**cfg, "demo_batch_size": 0, "pretrain_updates": 0}, tmp_path / "x", progress=False)
 
 
 def _flat(state, prefix=""):

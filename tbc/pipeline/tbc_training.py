@@ -93,7 +93,6 @@ def tbc_config(
     anneal_fraction: float = 0.4,
     pretrain_updates: int = 3000,
     pretrain_actor: str = "bc",
-    guide_cycles: int = 0,
     q_filter: bool = False,
     **overrides: Any,
 ):
@@ -118,7 +117,6 @@ def tbc_config(
         pretrain_updates: Updates on demo batches alone before any interaction.
         pretrain_actor: ``"ddpg_bc"`` (the online loss) or ``"bc"`` (plain behaviour cloning of the demos
             while the critic pre-trains; see :class:`~tbc.training.DDPGConfig`).
-        guide_cycles: Early cycles with one extra episode driven by the translated teacher.
         q_filter: Clone a demo action only where the critic prefers it to the policy's.
         **overrides: Any other :class:`~tbc.training.DDPGConfig` field (over :data:`KEEPING_DEFAULTS`).
 
@@ -146,12 +144,12 @@ def tbc_config(
     return DDPGConfig.from_dict({
         **base.to_dict(), "seed": seed, "demo_batch_size": demo_batch_size, "bc_coef": bc_coef,
         "bc_final": 0.0, "bc_schedule": "linear", "bc_steps": bc_steps, "pretrain_updates": pretrain_updates,
-        "pretrain_actor": pretrain_actor, "guide_cycles": guide_cycles, "q_filter": q_filter, **overrides,
+        "pretrain_actor": pretrain_actor, "q_filter": q_filter, **overrides,
     })
 
 
-def train_tbc(config, demos: DemoSet, out_dir: str | Path, *, translator: Translator | None = None,
-              progress: bool = True, extend: bool = False, stop_at_success: float | None = None):
+def train_tbc(config, demos: DemoSet, out_dir: str | Path, *, progress: bool = True, extend: bool = False,
+              stop_at_success: float | None = None):
     """Train the student with DDPG + HER + BC from ``demos`` (see :func:`tbc_config`).
 
     Args:
@@ -159,8 +157,6 @@ def train_tbc(config, demos: DemoSet, out_dir: str | Path, *, translator: Transl
             :func:`tbc_config`).
         demos: The translated demonstrations; their ``student_steps`` start the curve's x axis.
         out_dir: Run folder (resumable, see :func:`~tbc.training.train_ddpg`).
-        translator: Needed when ``config.guide_cycles > 0``: its :meth:`~tbc.pipeline.Translator.run`
-            drives the guided episodes.
         progress: Show a progress bar.
         extend: Train a finished run further (see :func:`~tbc.training.train_ddpg`).
         stop_at_success: Stop after the first evaluation at or above this success (see
@@ -170,7 +166,7 @@ def train_tbc(config, demos: DemoSet, out_dir: str | Path, *, translator: Transl
         The :class:`~tbc.training.TrainResult`.
 
     Raises:
-        ValueError: If the config has no demo batch, or guided cycles without a translator.
+        ValueError: If the config has no demo batch.
 
     Example:
         >>> import tempfile, torch
@@ -190,8 +186,6 @@ def train_tbc(config, demos: DemoSet, out_dir: str | Path, *, translator: Transl
 
     if config.demo_batch_size < 1:
         raise ValueError(f"a TBC run needs DDPGConfig.demo_batch_size > 0, got {config.demo_batch_size}")
-    if config.guide_cycles and translator is None:
-        raise ValueError("DDPGConfig.guide_cycles > 0 needs a translator")
     her_ratio = config.her_ratio if config.demo_her_ratio is None else config.demo_her_ratio
     if config.reward_threshold is None:
         buffer = make_demo_buffer(demos, batch_size=config.demo_batch_size, her_ratio=her_ratio,
@@ -200,5 +194,5 @@ def train_tbc(config, demos: DemoSet, out_dir: str | Path, *, translator: Transl
         buffer = make_demo_buffer(demos, batch_size=config.demo_batch_size, her_ratio=her_ratio,
                                   threshold=config.reward_threshold, recompute_rewards=True)
     return train_ddpg(config, out_dir, demo_buffer=buffer, demo_frames=demos.student_steps,
-                      guide=None if translator is None else translator.run, progress=progress, extend=extend,
+                      progress=progress, extend=extend,
                       stop_at_success=stop_at_success)

@@ -77,8 +77,6 @@ class DDPGConfig:
         anchor_coef: Weight (relative to the BC weight of the moment) of an anchor to the policy as it
             was after pre-training, ``|pi(s) - pi_ref(s)|^2`` on every batch row
             (:class:`~tbc.objectives.DDPGBCLoss`); 0: off.
-        guide_cycles: For this many first cycles, one extra episode per cycle is driven by the translated
-            teacher (``guide`` argument of :func:`~tbc.training.train_ddpg`); its steps count as frames.
         n_steps: Length of the HER-relabelled returns of the agent buffer's samples (1: one-step TD, as
             HER baselines; see :class:`tbc.replay.EpisodeHERReplayBuffer`); demo rows stay one-step.
         n_steps_frames: Use the ``n_steps`` returns only for the first this many online env steps, one-step
@@ -181,7 +179,6 @@ class DDPGConfig:
     anchor_coef: float = 0.0
     actor_frozen_frames: int = 0
     normalizer_frozen_frames: int = 0
-    guide_cycles: int = 0
     fused_adam: bool = False
     policy_delay: int = 1
     n_steps: int = 1
@@ -253,7 +250,7 @@ class DDPGConfig:
         for name in positive:
             if getattr(self, name) < 1:
                 raise ValueError(f"DDPGConfig.{name} must be >= 1, got {getattr(self, name)!r}")
-        for name in ("checkpoint_every", "demo_batch_size", "pretrain_updates", "guide_cycles",
+        for name in ("checkpoint_every", "demo_batch_size", "pretrain_updates",
                      "actor_frozen_frames", "normalizer_frozen_frames", "n_steps_frames", "random_eps_frames"):
             if getattr(self, name) < 0:
                 raise ValueError(f"DDPGConfig.{name} must be >= 0, got {getattr(self, name)!r}")

@@ -135,7 +135,6 @@ def train_ddpg(
     *,
     demo_buffer: Any = None,
     demo_frames: int = 0,
-    guide: Any = None,
     progress: bool = True,
     extend: bool = False,
     stop_at_success: float | None = None,
@@ -151,8 +150,6 @@ def train_ddpg(
         demo_buffer: A HER replay buffer of demonstrations; with ``config.demo_batch_size > 0`` each update
             mixes that many demo rows (``is_demo``) into the batch.
         demo_frames: Env steps spent producing the demos; the curve's x axis starts there.
-        guide: ``seed -> episode`` with ``.transitions`` and ``.steps`` (e.g. ``Translator.run``): with
-            ``config.guide_cycles > 0`` it adds one guided episode per early cycle to the agent buffer.
         progress: Show a tqdm bar.
         extend: Continue a run in ``out_dir`` whose config differs only by a smaller ``total_frames`` (a
             finished run trained further; every other field, the BC schedule included, must match).
@@ -192,8 +189,6 @@ def train_ddpg(
         raise ValueError(f"stop_at_success must be a success rate in (0, 1] or None, got {stop_at_success!r}")
     if (cfg.demo_batch_size or cfg.pretrain_updates) and demo_buffer is None:
         raise ValueError("DDPGConfig.demo_batch_size > 0 or pretrain_updates > 0 needs a demo_buffer")
-    if cfg.guide_cycles and guide is None:
-        raise ValueError("DDPGConfig.guide_cycles > 0 needs a guide")
     device = resolve_device(cfg.device)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -311,11 +306,6 @@ def train_ddpg(
                 collector.set_seed(cfg.seed * 1_000_003 + cycle)
             batch = next(it)
             writer.extend(batch.select(*TRANSITION_KEYS))
-            guided = 0
-            if cycle < cfg.guide_cycles:
-                episode = guide(cfg.seed * 1_000_003 + 500_000 + cycle)
-                buffer.extend(episode.transitions.select(*TRANSITION_KEYS, strict=False))
-                guided = episode.steps
             if frames >= cfg.normalizer_frozen_frames:
                 ac.update_normalizers(batch)
                 ac.goal_normalizer.update(batch["next", "achieved_goal"].reshape(-1, batch["desired_goal"].shape[-1]))
@@ -337,12 +327,12 @@ def train_ddpg(
                 if train_actor:
                     actor_stats = stats
             updater.step()
-            explore.random_eps = cfg.random_eps_at(frames + batch.numel() + guided)  # for the next batch
+            explore.random_eps = cfg.random_eps_at(frames + batch.numel())  # for the next batch
             sync_policy_weights(collector, ac.exploration_policy, collect_policy)
             timings["update"] += time.perf_counter() - t0
-            frames += batch.numel() + guided
+            frames += batch.numel()
             cycle += 1
-            bar.update(batch.numel() + guided)
+            bar.update(batch.numel())
             if cycle % 10 == 0 and stats is not None:
                 for key in ("loss_actor", "loss_value", "loss_bc", "bc_weight"):  # the actor's terms: its last update
                     source = actor_stats if actor_stats is not None and key != "loss_value" else stats
