@@ -314,7 +314,13 @@ def run_recipe(recipe: Recipe, out: str | os.PathLike, *, scale: float = 1.0, se
                                        progress=progress)
             summary["zero_shot"][protocol] = {k: v for k, v in res.items() if k != "rows"}
             if picture and protocol == scaled.translation.protocol and not (out / "translated_episode.png").exists():
-                _side_by_side(tr, scaled.zero_shot.seed, out / "translated_episode.png")
+                try:
+                    _side_by_side(tr, scaled.zero_shot.seed, out / "translated_episode.png")
+                except Exception as err:  # no GL context: the figures stand, the picture is said to be missing
+                    import warnings
+
+                    warnings.warn(f"translated_episode.png not rendered ({type(err).__name__}: {err}); set "
+                                  "MUJOCO_GL=osmesa (Debian's libosmesa6) or egl before importing tbc", stacklevel=2)
         clock.done("zero_shot")
     if stop >= 3:
         demo_path = out / "demos.pt"
@@ -325,7 +331,8 @@ def run_recipe(recipe: Recipe, out: str | os.PathLike, *, scale: float = 1.0, se
         else:
             tr = scaled.demo_translation.build(recipe.teacher, recipe.student, recipe.task, model)
             demos = collect_demos_resumable(tr, scaled.demos.attempts, out / "demos", seed=scaled.demos.seed,
-                                            identity={"translation": scaled.demo_translation.to_dict()},
+                                            identity={"translation": scaled.demo_translation.to_dict(),
+                                                      "models": sel["models"]},
                                             progress=progress)
             demos.save(demo_path)
         summary["demos"] = {"episodes": demos.episodes, "attempts": demos.attempts,
