@@ -1,7 +1,7 @@
 """`BatchedGoalEnv`: several copies of a tbc goal-env stepped side by side in one process, as one TorchRL env.
 
 In TorchRL's :class:`~torchrl.collectors.Collector` a collected step costs about 1-1.3 ms more than the MuJoCo
-step and the policy call together (FetchPush, this machine; ``benchmarks/collection_cost.py``): the env's
+step and the policy call together (FetchPush, this machine; ``benchmarks/diagnostics/collection_cost.py``): the env's
 ``step``, the collector's bookkeeping, the policy's TensorDict plumbing, whatever the env class (one
 :class:`BatchedGoalEnv` costs what :func:`tbc.envs.make_env`'s ``GymEnv`` costs). :class:`BatchedGoalEnv` steps
 ``num_envs`` tbc :class:`~tbc.envs.ManipulationEnv` directly (no gymnasium wrappers) and builds *one* TensorDict

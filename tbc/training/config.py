@@ -49,7 +49,7 @@ class DDPGConfig:
             ``random_eps``). A random action also randomises the gripper, so a high share drops what the
             policy holds: the scripted Fetch Pick & Place teacher with ``noise_sigma=0.2`` solves 0.93 of
             its goals in the air with ``random_eps=0``, 0.31 with 0.1 and 0.02 with 0.3
-            (``benchmarks/teacher_exploration.py``).
+            (``benchmarks/diagnostics/teacher_exploration.py``).
         random_eps_frames: Online env steps of that annealing (needs ``random_eps_final``).
         random_repeat: Steps each random action is held (temporally extended exploration; ``random_eps``
             is then the probability that a step starts one). 1: a fresh draw per step (HER baselines).

@@ -13,7 +13,7 @@ imprecise policies, and, where some goals lie above the object's start (Pick & P
 the air), the success on those (``success_air``, goal more than 1 cm above the object's start height) and
 on the others (``success_table``).
 
-Usage: python benchmarks/eval_failures.py --runs NAME=RUN_DIR [NAME=RUN_DIR ...] [--episodes 100]
+Usage: python benchmarks/diagnostics/eval_failures.py --runs NAME=RUN_DIR [NAME=RUN_DIR ...] [--episodes 100]
     [--name eval_failures]
 Writes ``benchmarks/results/<name>.json``.
 """
@@ -22,10 +22,13 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import sys
 from pathlib import Path
 
 import numpy as np
-from _common import write_result
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # benchmarks/, for _common
+from _common import write_result  # noqa: E402
 
 import tbc
 

@@ -4,10 +4,10 @@ The Fetch Pick & Place teacher's actions go through the library's own exploratio
 (:class:`tbc.modules.GaussianEpsilonRandomModule`: Gaussian noise ``--sigma``, then with probability
 ``random_eps`` a uniform random action, gripper included), as a DDPG + HER run's collection would apply
 them to its policy. Success is split into goals in the air (more than 1 cm above the object's start) and
-on the table, as in ``benchmarks/eval_failures.py``; ``lifted`` is the share of episodes whose object rose
+on the table, as in ``benchmarks/diagnostics/eval_failures.py``; ``lifted`` is the share of episodes whose object rose
 more than 5 cm at some step. Usage:
 
-    python benchmarks/teacher_exploration.py [--env tbc/FetchPickAndPlace-v0] [--episodes 200]
+    python benchmarks/diagnostics/teacher_exploration.py [--env tbc/FetchPickAndPlace-v0] [--episodes 200]
         [--sigma 0.2] [--eps 0 0.02 0.05 0.1 0.2 0.3] [--seed 50000]
 
 Writes ``benchmarks/results/teacher_exploration.json`` with metrics ``<kind>/eps<value>`` for ``kind`` in
@@ -17,11 +17,15 @@ Writes ``benchmarks/results/teacher_exploration.json`` with metrics ``<kind>/eps
 from __future__ import annotations
 
 import argparse
+import sys
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 import torch
-from _common import write_result
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # benchmarks/, for _common
+from _common import write_result  # noqa: E402
 from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from tqdm import tqdm

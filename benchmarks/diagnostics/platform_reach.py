@@ -18,7 +18,7 @@ teachers on the same seeds and measures:
 
 Usage::
 
-    python benchmarks/platform_reach.py [--episodes 20] [--seed 8000000] [--name platform_reach]
+    python benchmarks/diagnostics/platform_reach.py [--episodes 20] [--seed 8000000] [--name platform_reach]
 
 Writes ``benchmarks/results/<name>.json``.
 """
@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-_HERE = Path(__file__).resolve().parent
+_HERE = Path(__file__).resolve().parent.parent  # benchmarks/, for _common
 sys.path.insert(0, str(_HERE))
 from _common import write_result  # noqa: E402
 

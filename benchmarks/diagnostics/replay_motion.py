@@ -5,17 +5,20 @@ block of ``--block`` env steps, the share of episodes whose achieved goal moved 
 from its start at some step; for a run with ``replay_priority="goal_motion"`` also the share of the
 sampler's probability mass that sits on those episodes.
 
-Usage: python benchmarks/replay_motion.py --runs NAME=RUN_DIR [NAME=RUN_DIR ...] [--block 20000]
+Usage: python benchmarks/diagnostics/replay_motion.py --runs NAME=RUN_DIR [NAME=RUN_DIR ...] [--block 20000]
 Writes ``benchmarks/results/replay_motion.json``.
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 import torch
-from _common import write_result
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # benchmarks/, for _common
+from _common import write_result  # noqa: E402
 
 
 def motion_shares(checkpoint: Path, episode_len: int, block: int, moved: float) -> dict[str, float]:

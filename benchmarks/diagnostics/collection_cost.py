@@ -14,7 +14,7 @@ env step (``ms_per_step/<env>/<setting>``), and each setting's speed-up over ``g
 
 Usage::
 
-    python benchmarks/collection_cost.py [--envs tbc/FetchPush-v0 tbc/YumiConstrainedPush-v0]
+    python benchmarks/diagnostics/collection_cost.py [--envs tbc/FetchPush-v0 tbc/YumiConstrainedPush-v0]
         [--num-envs 1 2 4] [--batches 20] [--rounds 3] [--name collection_cost]
 
 Writes ``benchmarks/results/<name>.json``. One thread; run it on an otherwise idle machine.
@@ -28,7 +28,7 @@ import sys
 import time
 from pathlib import Path
 
-_HERE = Path(__file__).resolve().parent
+_HERE = Path(__file__).resolve().parent.parent  # benchmarks/, for _common
 sys.path.insert(0, str(_HERE))
 from _common import write_result  # noqa: E402
 
