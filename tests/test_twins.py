@@ -110,3 +110,19 @@ def test_touch_prob_config():
     with pytest.raises(ValueError, match="touch_prob"):
         TwinConfig(*PAIR, n_episodes=1, touch_prob=1.5)
     assert TwinConfig(*PAIR, n_episodes=1, touch_prob=0.3).touch_prob == 0.3
+
+
+def test_workers_that_cannot_start_fail_the_run_at_once_with_the_fix(tmp_path):
+    """A script read from standard input cannot be re-imported by spawned workers: the run must stop with a
+    clear error within seconds, not respawn dying workers for ever (issue #51)."""
+    import os
+    import subprocess
+    import sys
+
+    script = (f"from tbc.data import TwinConfig, generate_twins\n"
+              f"generate_twins(TwinConfig('tbc/FetchPickAndPlace-v0', 'tbc/YumiConstrainedPickAndPlace-v0', "
+              f"n_episodes=4, chunk_size=2, workers=2), {str(tmp_path / 'tw')!r}, progress=False)\n")
+    proc = subprocess.run([sys.executable, "-"], input=script, text=True, capture_output=True, timeout=180,
+                          env={**os.environ, "MUJOCO_GL": "osmesa", "OMP_NUM_THREADS": "1"})
+    assert proc.returncode != 0
+    assert "a twin-generation worker process died" in proc.stderr and "Run it from a file" in proc.stderr

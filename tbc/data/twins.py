@@ -16,6 +16,7 @@ import math
 import multiprocessing as mp
 import os
 import shutil
+import sys
 import tempfile
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
@@ -371,8 +372,13 @@ def generate_twins(config: TwinConfig, out_dir: str | Path, *, progress: bool = 
         finally:
             bar.close()
         next_chunk = n_chunks_max  # the pool loop below has nothing left to do
-    ctx = mp.get_context("spawn")
-    pool = ctx.Pool(config.workers) if config.workers > 1 and config.backend == "pool" else None
+    pool = None
+    if config.workers > 1 and config.backend == "pool":
+        import concurrent.futures as cf
+
+        # unlike multiprocessing.Pool, which replaces a worker that dies at start-up for ever, the executor
+        # breaks: a worker that cannot start (or dies mid-chunk) fails the run at once (_pool_map)
+        pool = cf.ProcessPoolExecutor(config.workers, mp_context=mp.get_context("spawn"))
     try:
         while kept_so_far() < config.n_episodes and next_chunk < n_chunks_max:
             batch = []
@@ -386,7 +392,7 @@ def generate_twins(config: TwinConfig, out_dir: str | Path, *, progress: bool = 
                 results = [(c, *_generate_chunk(config, c)) for c in batch]
             else:
                 results = [(c, TensorDict(td) if td is not None else None, counts)
-                           for c, td, counts in pool.map(_chunk_worker, [(config, c) for c in batch])]
+                           for c, td, counts in _pool_map(pool, [(config, c) for c in batch])]
             for c, td, counts in results:
                 if td is not None and len(td.batch_size) == 0:
                     td = TensorDict(td.to_dict(), batch_size=[len(td["attempt"])])
@@ -396,8 +402,7 @@ def generate_twins(config: TwinConfig, out_dir: str | Path, *, progress: bool = 
             bar.refresh()
     finally:
         if pool is not None:
-            pool.close()
-            pool.join()
+            pool.shutdown(wait=True, cancel_futures=True)
         bar.close()
     if kept_so_far() < config.n_episodes:
         raise RuntimeError(
@@ -406,6 +411,23 @@ def generate_twins(config: TwinConfig, out_dir: str | Path, *, progress: bool = 
         )
     _write_meta(root, config)
     return TwinDataset.load(root)
+
+
+def _pool_map(pool: Any, jobs: list) -> list:
+    """``_chunk_worker`` over ``jobs`` in the executor; a dead worker raises a ``RuntimeError`` naming the cause."""
+    from concurrent.futures.process import BrokenProcessPool
+
+    try:
+        return list(pool.map(_chunk_worker, jobs))
+    except BrokenProcessPool as err:
+        main = getattr(sys.modules.get("__main__"), "__file__", None)
+        hint = (" The main script has no file (read from standard input or typed in): spawned workers re-import it "
+                "and cannot start. Run it from a file, under `if __name__ == \"__main__\":`, or use workers=1."
+                if main is None or not Path(main).exists() else
+                " If the main script starts work at import, guard it with `if __name__ == \"__main__\":`; "
+                "otherwise a worker was killed (memory?).")
+        raise RuntimeError(f"a twin-generation worker process died ({err}); the chunks committed so far are kept "
+                           f"and a new call resumes after them.{hint}") from err
 
 
 def _generate_with_collector(config: TwinConfig, root: Path, done: set[int], kept_so_far: Any, bar: Any) -> None:
