@@ -36,7 +36,9 @@ _FLOOR3 = {"anneal_fraction": 0.4, "pretrain_actor": "bc", "pretrain_updates": 3
            "normalizer_frozen_frames": 100_000, "demo_her_ratio": 0.0, "polyak": 0.8, "fused_adam": True}
 # its scratch baseline (`scratch_pol80`: polyak 0.8, the env's 5 cm reward, as TBC's)
 _SCRATCH = {"polyak": 0.8, "fused_adam": True}
-_PUSH_TRAINING = TrainingStage(frames=100_000, tbc=_FLOOR3, scratch=_SCRATCH, eval_every=10_000, eval_episodes=100)
+# scratch's budget is longer than TBC's (200 k, as measured): it reaches 0.9 at 120-170 k
+_PUSH_TRAINING = TrainingStage(frames=100_000, tbc=_FLOOR3, scratch=_SCRATCH, scratch_frames=200_000, eval_every=10_000,
+                               eval_episodes=100)
 
 # Fetch -> YuMi-constrained Push (session 32): via-point twins, offset-weighted cross-reconstruction model,
 # object-anchored held translation with the teacher's motion fed forward, the teacher coupled (retry, sync_object)

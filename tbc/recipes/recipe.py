@@ -140,7 +140,9 @@ class Recipe:
         t = self.training
         frames = scaled(t.frames, scale, 1_000)
         training = dataclasses.replace(t, frames=frames, eval_every=max(500, scaled(t.eval_every, scale, 500)),
-                                       eval_episodes=scaled(t.eval_episodes, scale, 10))
+                                       eval_episodes=scaled(t.eval_episodes, scale, 10),
+                                       scratch_frames=None if t.scratch_frames is None
+                                       else scaled(t.scratch_frames, scale, 1_000))
         return dataclasses.replace(
             self, twins=dataclasses.replace(self.twins, episodes=scaled(self.twins.episodes, scale, 20)),
             shared_space=shared, zero_shot=dataclasses.replace(self.zero_shot,

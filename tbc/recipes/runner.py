@@ -125,12 +125,17 @@ def _train_one(job: tuple) -> str:
     from tbc.training import train_ddpg
 
     run = Path(out) / kind / f"seed{seed}"
+    stop = recipe.training.stop_at
+    if stop is not None and (run / "curve.json").exists() and any(
+            y >= stop for _, y in json.loads((run / "curve.json").read_text())["curve"]):
+        return str(run)  # stopped at its level: resuming it would train (and evaluate) once more
     if kind == "tbc":
         train_tbc(recipe.training.tbc_config(recipe.target_id, seed=seed), DemoSet.load(Path(out) / "demos.pt"),
                   run, progress=False, stop_at_success=recipe.training.stop_at)
     else:
+        # extend: a run made with a shorter budget continues from its checkpoint (the same as a longer run)
         train_ddpg(recipe.training.scratch_config(recipe.target_id, seed=seed, demo_steps=demo_steps), run,
-                   progress=False, stop_at_success=recipe.training.stop_at)
+                   progress=False, stop_at_success=recipe.training.stop_at, extend=True)
     return str(run)
 
 

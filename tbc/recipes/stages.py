@@ -322,7 +322,8 @@ class TrainingStage:
     """TBC (:func:`tbc.pipeline.tbc_config`) and its scratch baseline (:class:`~tbc.training.DDPGConfig`).
 
     Both train on the student's target task with the same evaluation; scratch gets TBC's online frames plus
-    the demos' student steps, so the two are compared on one student budget.
+    the demos' student steps (or ``scratch_frames``, a longer budget that lets it reach the levels compared),
+    and the curves count student steps from zero for scratch and from the demos' steps for TBC.
 
     Args:
         frames: TBC's online student steps.
@@ -331,6 +332,7 @@ class TrainingStage:
         eval_every: Env steps between evaluations.
         eval_episodes: Evaluation episodes.
         seeds: Training seeds reported.
+        scratch_frames: Scratch's budget (``None``: TBC's frames plus the demos' steps).
         stop_at: Stop each run after its first evaluation at or above this success (``None``: train the whole
             budget); steps to every lower level are unaffected.
 
@@ -348,6 +350,7 @@ class TrainingStage:
     eval_every: int = 10_000
     eval_episodes: int = 100
     seeds: tuple[int, ...] = (0, 1, 2)
+    scratch_frames: int | None = None
     stop_at: float | None = 0.9
 
     def __post_init__(self) -> None:
@@ -359,6 +362,8 @@ class TrainingStage:
         _count("TrainingStage", "frames", self.frames)
         _count("TrainingStage", "eval_every", self.eval_every)
         _count("TrainingStage", "eval_episodes", self.eval_episodes)
+        if self.scratch_frames is not None:
+            _count("TrainingStage", "scratch_frames", self.scratch_frames)
         for owner in ("tbc", "scratch"):
             bad = [k for k in ("env_id", "seed", "total_frames") if k in getattr(self, owner)]
             if bad:
@@ -377,10 +382,12 @@ class TrainingStage:
         return tbc_config(env_id, total_frames=self.frames, seed=seed, **{**self._common(), **self.tbc})
 
     def scratch_config(self, env_id: str, *, seed: int, demo_steps: int):
-        """The scratch run's :class:`~tbc.training.DDPGConfig` (TBC's frames plus the demos' steps)."""
+        """The scratch run's :class:`~tbc.training.DDPGConfig` (``scratch_frames``, or TBC's frames plus the demos'
+        steps)."""
         from tbc.training import DDPGConfig
 
-        return DDPGConfig.from_dict({"env_id": env_id, "seed": seed, "total_frames": self.frames + demo_steps,
+        budget = self.scratch_frames if self.scratch_frames is not None else self.frames + demo_steps
+        return DDPGConfig.from_dict({"env_id": env_id, "seed": seed, "total_frames": budget,
                                      **self._common(), **self.scratch})
 
 

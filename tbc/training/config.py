@@ -14,6 +14,10 @@ __all__ = ["DDPGConfig"]
 _DEVICE = re.compile(r"auto|cpu|cuda(:\d+)?")
 
 
+# options of earlier versions that were measured, not kept and removed, with the value that meant "off"
+REMOVED_OPTIONS: dict[str, Any] = {"residual_scale": 0.0, "guide_cycles": 0}
+
+
 @dataclass
 class DDPGConfig:
     """Configuration of :func:`tbc.training.train_ddpg` (defaults: the 2018 HER baselines, one worker).
@@ -351,7 +355,28 @@ class DDPGConfig:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> DDPGConfig:
-        """Build from a dict; unknown keys raise ``ValueError`` naming them."""
+        """Build from a dict; unknown keys raise ``ValueError`` naming them.
+
+        A saved config of an earlier version may hold a removed option (:data:`REMOVED_OPTIONS`): at its "off"
+        value it is dropped (the run is the same without it), at any other value the config is refused, since
+        this version cannot run it.
+
+        Example:
+            >>> from tbc.training import DDPGConfig
+            >>> DDPGConfig.from_dict({"env_id": "tbc/FetchPush-v0", "guide_cycles": 0}).env_id
+            'tbc/FetchPush-v0'
+            >>> DDPGConfig.from_dict({"env_id": "tbc/FetchPush-v0", "guide_cycles": 200})
+            Traceback (most recent call last):
+            ...
+            ValueError: DDPGConfig option 'guide_cycles' was removed (session 35, measured and not kept); this config sets it to 200
+        """
+        data = dict(data)
+        for name, off in REMOVED_OPTIONS.items():
+            if name in data:
+                value = data.pop(name)
+                if value != off:
+                    raise ValueError(f"DDPGConfig option {name!r} was removed (session 35, measured and not kept); "
+                                     f"this config sets it to {value!r}")
         known = sorted(f.name for f in fields(cls))
         unknown = sorted(set(data) - set(known))
         if unknown:
