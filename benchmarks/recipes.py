@@ -60,9 +60,9 @@ def collect(run: Path, *, wall_clock: bool = False) -> tuple[str, dict[str, floa
     timings = run / "timings.json"
     if timings.exists() and not wall_clock:
         m[f"{name}/minutes"] = round(sum(json.loads(timings.read_text()).values()) / 60, 1)
-    else:  # from its first file to its summary (an uninterrupted run, or one begun before timings were kept)
-        m[f"{name}/minutes"] = round(((run / "summary.json").stat().st_mtime - (run / "recipe.json").stat().st_mtime)
-                                     / 60, 1)
+    else:  # wall clock from its oldest file to its summary (a run begun before timings.json was kept)
+        first = min(f.stat().st_mtime for f in run.rglob("*") if f.is_file())
+        m[f"{name}/minutes"] = round(((run / "summary.json").stat().st_mtime - first) / 60, 1)
     return name, m, curves, summary.get("seeds", [])
 
 
@@ -70,8 +70,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", type=Path, nargs="+", help="run folders of examples/transfer.py")
     parser.add_argument("--wall-clock", action="store_true",
-                        help="minutes from each folder's recipe.json to its summary.json (for uninterrupted runs "
-                             "begun before timings.json was kept) instead of timings.json")
+                        help="minutes of wall clock from each folder's oldest file to its summary.json (for runs begun "
+                             "before timings.json was kept) instead of timings.json")
     parser.add_argument("--seeds-note", default=None,
                         help="how the seeds relate to tuning (shown on the results page; default: the file's, or "
                              "a note that the training seeds are as listed)")
