@@ -71,12 +71,13 @@ _FETCH_PUSH = Recipe(
 _FETCH_PUSH_SPHERE = dataclasses.replace(
     _FETCH_PUSH, name="fetch_to_yumiconstrained/pushsphere", task="PushSphere",
     evidence=Evidence(
-        {"zero_shot_success_last": 0.420},
-        "300 held-out seeds 9 000 000+ (coupled)",
-        ("zs_failures_ow5_s1r1_pushsphere_heldout_pg18_retry_sync.json",),
-        "the box Push model and translation on the sphere (session 29, restart 1 of the same training); TBC with "
-        "this training stage not yet measured on the sphere: the earlier via_bc recipe reached 0.9 in 0.60x "
-        "scratch's steps (tbc.json, tbc_via_bc)"),
+        {"zero_shot_success_last": 0.703, "zero_shot_success_any": 0.773, "zero_shot_open_loop_success_last": 0.327,
+         "demos_kept": 144, "demo_attempts": 200},
+        "300 held-out seeds 9 000 000+ (coupled; open-loop: no retry, no sync_object)",
+        ("recipes.json", "zs_failures_ow5_s1r1_pushsphere_heldout_pg18_retry_sync.json"),
+        "this recipe run end to end (session 35): restart 0 chosen on sphere validation (0.725 against 0.358); the "
+        "box-validated restart 1 of session 29 gave 0.420. TBC with this training stage not yet measured on the "
+        "sphere: the earlier via_bc recipe reached 0.9 in 0.60x scratch's steps (tbc.json, tbc_via_bc)"),
     summary="Fetch pushes a sphere, YuMi learns to (the box recipe on a rolling object)")
 
 # Pick & Place (session 9): plain twins, one 40-epoch cycle, the tracker squeezes a decoded grasp; open-loop
