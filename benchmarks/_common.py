@@ -11,6 +11,8 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+from tbc._jobs import run_jobs  # noqa: E402,F401 - the benchmarks' process pool is the library's
+
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
@@ -169,31 +171,6 @@ def translation_from_args(parser: Any, args: Any):
     except (TypeError, ValueError) as err:
         parser.error(f"--recipe/--translation: {err}")
     return t.open_loop() if args.protocol == "open-loop" else t
-
-
-def run_jobs(fn: Any, jobs: list, processes: int, *, one_job_per_process: bool = False):
-    """Yield ``fn(job)`` for every job as it finishes, ``processes`` at a time, in spawned processes.
-
-    The workers are not daemonic (unlike ``multiprocessing.Pool``'s), so a job may start processes of its own
-    (a ``collector="multiasync"`` training). When this generator is left early (an error, ``SystemExit`` from
-    SIGTERM, Ctrl-C) the workers are terminated rather than waited for.
-    """
-    import concurrent.futures as cf
-    import multiprocessing as mp
-
-    ex = cf.ProcessPoolExecutor(max(1, min(processes, len(jobs))), mp_context=mp.get_context("spawn"),
-                                max_tasks_per_child=1 if one_job_per_process else None)
-    try:
-        futures = [ex.submit(fn, job) for job in jobs]
-        for fut in cf.as_completed(futures):
-            yield fut.result()
-    except BaseException:
-        workers = list(getattr(ex, "_processes", {}).values())  # the executor has no public way to kill them
-        ex.shutdown(wait=False, cancel_futures=True)
-        for proc in workers:
-            proc.terminate()
-        raise
-    ex.shutdown(wait=True)
 
 
 def by_push_direction(key: str, rows: list) -> dict[str, float]:

@@ -150,23 +150,13 @@ def _run_jobs(fn: Callable[[tuple], str], jobs: list[tuple], processes: int, pro
             bar.update(1)
         bar.close()
         return
-    import concurrent.futures as cf
-    import multiprocessing as mp
+    from tbc._jobs import run_jobs
 
-    ex = cf.ProcessPoolExecutor(min(processes, len(jobs)), mp_context=mp.get_context("spawn"))
     try:
-        for fut in cf.as_completed([ex.submit(fn, job) for job in jobs]):
-            fut.result()
+        for _ in run_jobs(fn, jobs, processes):
             bar.update(1)
-    except BaseException:
-        workers = list(getattr(ex, "_processes", {}).values())
-        ex.shutdown(wait=False, cancel_futures=True)
-        for proc in workers:
-            proc.terminate()
-        raise
     finally:
         bar.close()
-    ex.shutdown(wait=True)
 
 
 class _StageClock:
